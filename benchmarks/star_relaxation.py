@@ -145,6 +145,7 @@ def verdict(ok: bool) -> str:
 
 
 def main():
+    global EKIN_STOP
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[10_000])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -153,11 +154,15 @@ def main():
                     help="relax these N only (no 20 t_dyn run)")
     ap.add_argument("--out", type=Path, default=_record.ROOT / "out" / "bench" / "star")
     ap.add_argument("--reuse", action="store_true", help="analyse existing runs")
+    ap.add_argument("--ekin-stop", type=float, default=None,
+                    help=f"relaxation stop on E_kin/abs(E_grav) (default {EKIN_STOP:g}, the engine's)")
     ap.add_argument("--isentropic", action="store_true",
                     help="experiment: reset u of the relaxed star to the polytrope's entropy at "
                          "the SPH density, relax 3 t_dyn more, then the equilibrium run")
     args = ap.parse_args()
     numerics = {k: float(v) for k, v in (s.split("=", 1) for s in args.set)}
+    if args.ekin_stop is not None:
+        EKIN_STOP = args.ekin_stop
 
     results = [run_star(n, args.out, args.reuse, numerics, n in args.no_equilibrium, args.isentropic)
                for n in args.n]

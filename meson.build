@@ -9,6 +9,7 @@ engine_sources = files(
   'fortran/kinds.f90',
   'fortran/units.f90',
   'fortran/kerr_geometry.f90',
+  'fortran/metric_terms.f90',
   'fortran/spacetime_kerr_ks.f90',
   'fortran/spacetime_kerr_bl.f90',
   'fortran/relativistic_acceleration.f90',

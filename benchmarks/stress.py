@@ -37,6 +37,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--cases", type=int, nargs="+", default=None, metavar="K",
+                    help="run only these cases (1-based)")
+    ap.add_argument("--workdir", type=Path, default=None,
+                    help="keep the runs here instead of a temporary directory")
     args = ap.parse_args()
     star_file = cached_relaxed_star(args.n)
     r_t = orbits.tidal_radius(1e6, 1.0, 1.0)
@@ -48,7 +52,12 @@ def main():
               theta_a=63.0, theta0=63.0, r0_rt=10.0, t_unit="hr", dt_output=0.0025)),
     ]
     rows = []
+    if args.cases:
+        cases = [cases[k - 1] for k in args.cases]
     with tempfile.TemporaryDirectory() as tmp:
+        if args.workdir:
+            tmp = args.workdir
+            tmp.mkdir(parents=True, exist_ok=True)
         for name, kw in cases:
             out = Path(tmp) / name.split()[0].replace("*", "").replace("=", "").replace(",", "")
             t_unit = kw.pop("t_unit", "day")

@@ -24,29 +24,33 @@ module integrator
 
 contains
 
-   !> v_new = v_half + half_dt a(x, v_new): fixed-point iteration to relative tolerance tol.
-   !! ok = .false. when it does not converge (the caller shortens the step).
-   subroutine implicit_kick(accel, spin, x, v_half, force, half_dt, tol, v_new, a_new, lorentz, ok, n_eval)
+   !> v_new = v_half + half_dt a(x, v_new): fixed-point iteration from v_guess to relative
+   !! tolerance tol. The iterate is accepted with the acceleration evaluated at the previous
+   !! one, which differs from it by at most tol (no extra evaluation). An acceleration that
+   !! does not depend on v (velocity_dependent = .false.: Newtonian) needs one evaluation.
+   !! ok = .false. when it does not converge or leaves the light cone.
+   subroutine implicit_kick(accel, spin, x, v_half, v_guess, velocity_dependent, force, half_dt, tol, &
+                            v_new, a_new, lorentz, ok, n_eval)
       procedure(acceleration_fn) :: accel
-      real(dp), intent(in) :: spin, x(3), v_half(3), force(0:3), half_dt, tol
+      real(dp), intent(in) :: spin, x(3), v_half(3), v_guess(3), force(0:3), half_dt, tol
+      logical, intent(in) :: velocity_dependent
       real(dp), intent(out) :: v_new(3), a_new(3), lorentz
       logical, intent(out) :: ok
       integer, intent(inout) :: n_eval
       real(dp) :: v_next(3), change
       integer :: iteration
-      v_new = v_half
+      v_new = v_guess
       ok = .false.
       do iteration = 1, max_kick_iterations
          call accel(spin, x, v_new, force, a_new, lorentz)
          n_eval = n_eval + 1
-         if (.not. (lorentz > 0.0_dp)) return
+         if (.not. (lorentz > 0.0_dp .and. all(abs(a_new) <= huge(1.0_dp)))) return
          v_next = v_half + half_dt*a_new
          change = maxval(abs(v_next - v_new))
          v_new = v_next
-         if (change <= tol*(maxval(abs(v_new)) + tol)) then
-            call accel(spin, x, v_new, force, a_new, lorentz)
-            n_eval = n_eval + 1
-            ok = lorentz > 0.0_dp .and. all(abs(a_new) <= huge(1.0_dp))
+         ! a(x) alone: a_new is already the acceleration at v_new
+         if (.not. velocity_dependent .or. change <= tol*(maxval(abs(v_new)) + tol)) then
+            ok = .true.
             return
          end if
       end do
@@ -63,7 +67,9 @@ contains
       real(dp) :: v_half(3), x_new(3), v_new(3), a_new(3), lorentz_new
       v_half = v + 0.5_dp*dt*a
       x_new = x + dt*v_half
-      call implicit_kick(accel, spin, x_new, v_half, force, 0.5_dp*dt, tol, v_new, a_new, lorentz_new, ok, n_eval)
+      ! guess: the half kick with the old acceleration
+      call implicit_kick(accel, spin, x_new, v_half, v_half + 0.5_dp*dt*a, .true., force, 0.5_dp*dt, tol, &
+                         v_new, a_new, lorentz_new, ok, n_eval)
       if (.not. ok) return
       x = x_new
       v = v_new

@@ -8,6 +8,9 @@ module spacetime
    use accel_newton, only: newton_acceleration
    use accel_kerr_bl, only: kerr_bl_acceleration
    use accel_kerr_ks, only: kerr_ks_acceleration
+   use metric_terms, only: max_terms
+   use spacetime_kerr_bl, only: kerr_bl_terms, kerr_bl_nterm
+   use spacetime_kerr_ks, only: kerr_ks_terms, kerr_ks_nterm
    implicit none
    private
 
@@ -24,7 +27,7 @@ module spacetime
    end interface
    public :: acceleration_fn
 
-   public :: coords_from_name, select_acceleration, bh_radius, event_horizon
+   public :: coords_from_name, select_acceleration, bh_radius, event_horizon, light_cone_timestep
 
 contains
 
@@ -77,5 +80,48 @@ contains
          r_plus = horizon_radius(spin)
       end if
    end function event_horizon
+
+   !> the longest step dt for which each half kick dv = (dt/2) acc keeps the coordinate
+   !! velocity well inside the light cone: with N(v) = Gamma^-2 = -g_{mu nu} xdot^mu xdot^nu,
+   !!   N(v + dv) = N + dv . grad_v N - Q(dv),   Q(dv) = g_ij dv^i dv^j,
+   !! both changes are kept below the fraction `fraction` of N. The continuous motion keeps
+   !! N > 0, and the kick's first-order change is undone by the drift's, but near the BL
+   !! horizon (N -> 0 in coordinate time) a single half kick can cross the cone unless the
+   !! step resolves it (docs/decisions/integrator.md). Newtonian: no limit (huge).
+   pure function light_cone_timestep(coords, spin, x, v, acc, fraction) result(dt)
+      integer, intent(in) :: coords
+      real(dp), intent(in) :: spin, x(3), v(3), acc(3), fraction
+      real(dp) :: dt
+      real(dp) :: c(max_terms), dc(3, max_terms), cinv(max_terms), w(0:3, max_terms), dw(0:3, 3, max_terms)
+      real(dp) :: norm, slope, curvature, s
+      integer :: k, nterm
+      dt = huge(1.0_dp)
+      select case (coords)
+      case (coords_bl)
+         call kerr_bl_terms(spin, x, c, dc, cinv, w, dw)
+         nterm = kerr_bl_nterm
+      case (coords_ks)
+         call kerr_ks_terms(spin, x, c, dc, cinv, w, dw)
+         nterm = kerr_ks_nterm
+      case default
+         return
+      end select
+      norm = 1.0_dp - dot_product(v, v)
+      slope = -2.0_dp*dot_product(v, acc)
+      curvature = dot_product(acc, acc)
+      do k = 1, nterm
+         s = w(0, k) + dot_product(w(1:3, k), v)
+         norm = norm - c(k)*s*s
+         slope = slope - 2.0_dp*c(k)*s*dot_product(w(1:3, k), acc)
+         curvature = curvature + c(k)*dot_product(w(1:3, k), acc)**2
+      end do
+      if (.not. (norm > 0.0_dp)) then
+         dt = 0.0_dp
+         return
+      end if
+      ! half kick tau = dt/2: tau |slope| <= fraction N and tau^2 curvature <= fraction N
+      if (abs(slope) > 0.0_dp) dt = min(dt, 2.0_dp*fraction*norm/abs(slope))
+      if (curvature > 0.0_dp) dt = min(dt, 2.0_dp*sqrt(fraction*norm/curvature))
+   end function light_cone_timestep
 
 end module spacetime

@@ -26,7 +26,7 @@
 module sph_evolve
    use kinds, only: dp, i8
    use particles, only: particles_t
-   use spacetime, only: acceleration_fn, bh_radius
+   use spacetime, only: acceleration_fn, bh_radius, light_cone_timestep
    use integrator, only: implicit_kick
    use timestep, only: ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
    use tree, only: tree_t, tree_build, tree_refresh, tree_neighbours
@@ -48,6 +48,12 @@ module sph_evolve
    real(dp), allocatable, save :: u_eff(:)
    !> a particle whose step fails inside capture_factor r_acc is accreted (docs/decisions/accretion.md)
    real(dp), parameter :: capture_factor = 1.5_dp
+   !> the light-cone step (spacetime.f90 light_cone_timestep): a half kick changes
+   !! Gamma^-2 by at most this fraction of itself ...
+   real(dp), parameter :: light_cone_fraction = 0.25_dp
+   !> ... tested only where the cone is near, Gamma above this (elsewhere the other
+   !! criteria are far stricter: a kick would have to change v by O(c))
+   real(dp), parameter :: light_cone_lorentz = 1.5_dp
 
    !> what one SPH evolution needs to know, fixed for a run
    type, public :: sph_config_t
@@ -122,7 +128,8 @@ contains
       character(len=*), intent(out) :: msg
       integer(i8) :: total, tick, t_next, s
       real(dp) :: tick_dt, dtau
-      integer :: k, n_active, n_bad
+      integer :: k, n_active, n_bad, n_eval
+      integer(i8) :: n_metric
       logical :: final_substep, first_substep
 
       ierr = 0
@@ -188,12 +195,15 @@ contains
 
          call timer_start(timer, part_metric)
          n_bad = 0
-         !$omp parallel do schedule(dynamic, 64) reduction(+:n_bad)
+         n_metric = 0
+         !$omp parallel do schedule(dynamic, 64) private(n_eval) reduction(+:n_bad, n_metric)
          do k = 1, parts%n
             if (.not. parts%active(k)) cycle
-            if (.not. close_step(cfg, parts, k, tick, tick_dt)) n_bad = n_bad + 1
+            if (.not. close_step(cfg, parts, k, tick, tick_dt, n_eval)) n_bad = n_bad + 1
+            n_metric = n_metric + n_eval
          end do
          !$omp end parallel do
+         timer%metric_evaluations = timer%metric_evaluations + n_metric
          call timer_stop(timer, part_metric)
          timer%steps = timer%steps + 1
          timer%particle_updates = timer%particle_updates + n_active
@@ -257,14 +267,15 @@ contains
 
    !> closing half kick at the end of particle k's step, then its next level;
    !! .false. when the state is not finite
-   logical function close_step(cfg, parts, k, tick, tick_dt) result(ok)
+   logical function close_step(cfg, parts, k, tick, tick_dt, n_eval) result(ok)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
       integer, intent(in) :: k
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
+      integer, intent(out) :: n_eval   !< acceleration (metric) evaluations of the kick
       real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new, dalpha
-      integer :: n_eval, wanted
+      integer :: wanted
       logical :: converged
 
       dt = real(step_ticks(parts%level(k), cfg%max_level), dp)*tick_dt
@@ -272,11 +283,15 @@ contains
       n_eval = 0
       if (cfg%has_bh) then
          call force_covector(cfg, parts, k, force)
-         call implicit_kick(cfg%accel, cfg%spin, parts%pos(:, k), parts%vhalf(:, k), force, 0.5_dp*dt, &
+         ! guess: the closing half kick with the acceleration of the step's start, which the
+         ! opening kick put into vhalf - vel (parts%acc holds the viscous part by now)
+         call implicit_kick(cfg%accel, cfg%spin, parts%pos(:, k), parts%vhalf(:, k), &
+                            2.0_dp*parts%vhalf(:, k) - parts%vel(:, k), cfg%relativistic, force, 0.5_dp*dt, &
                             cfg%kick_tolerance, v_new, a_new, lorentz_new, converged, n_eval)
          if (.not. converged) then
             ! the SPH part dominates or the iteration is slow: one explicit evaluation
             call cfg%accel(cfg%spin, parts%pos(:, k), v_new, force, a_new, lorentz_new)
+            n_eval = n_eval + 1
             v_new = parts%vhalf(:, k) + 0.5_dp*dt*a_new
          end if
       else
@@ -401,6 +416,9 @@ contains
       amag = norm2(parts%acc(:, k))
       if (amag > 0.0_dp) dt = min(dt, cfg%eta_force*sqrt(parts%h(k)/amag))
       if (cfg%has_bh) dt = min(dt, orbital_timestep(cfg%eta_orbit, norm2(parts%pos(:, k))))
+      if (cfg%relativistic .and. parts%lorentz(k) > light_cone_lorentz) &
+         dt = min(dt, light_cone_timestep(cfg%coords, cfg%spin, parts%pos(:, k), parts%vel(:, k), &
+                                          parts%acc(:, k), light_cone_fraction))
       if (cfg%damping > 0.0_dp) dt = min(dt, 0.5_dp/cfg%damping)
    end function wanted_dt
 

@@ -167,3 +167,51 @@ def appendix_pressure(coords, a, x, v, dp):
           + Py * f * (Y * Z / r2a2 - a * X * vz / delta)
           + Pz * f * Z * Z / (r * r))
     return np.array([ax, ay, az])
+
+
+def timelike_velocity(coords, spin, x, rng, fraction):
+    """A random v with Gamma > 0 at x: a random direction scaled to `fraction` of the
+    coordinate light-cone speed in that direction (bisection on -g u u > 0)."""
+    g, _, _ = metric(coords, spin, x)
+    g = g[0]
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+
+    def norm(s):
+        u = np.concatenate([[1.0], s * n])
+        return -u @ g @ u
+
+    if norm(0.0) <= 0:  # inside the ergoregion a particle at rest is not timelike
+        return None
+    lo, hi = 0.0, 1.0
+    while norm(hi) > 0:
+        hi *= 2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if norm(mid) > 0 else (lo, mid)
+    return fraction * lo * n
+
+
+@pytest.mark.parametrize("coords", [BL, KS])
+@pytest.mark.parametrize("spin", SPINS)
+def test_engine_acceleration_equals_full_metric_form(coords, spin):
+    """The engine contracts the metric's outer-product terms directly
+    (relativistic_acceleration.outer_product_acceleration); the general form of eq. (3.16)
+    on the assembled g, g^-1, d_i g must give the same acceleration and Gamma, also
+    close to the horizon and near the light cone, with a random force covector."""
+    rng = np.random.default_rng(16)
+    xs, vs = [], []
+    for x in random_points(spin, 400, rng, r_min_factor=1.02, box=6.0):
+        v = timelike_velocity(coords, spin, x, rng, rng.choice([0.1, 0.7, 0.99]))
+        if v is not None:
+            xs.append(x)
+            vs.append(v)
+    x, v = np.array(xs).T.copy(order="F"), np.array(vs).T.copy(order="F")
+    force = np.asfortranarray(rng.normal(scale=1e-2, size=(4, x.shape[1])))
+    acc, lorentz, ierr = bs.acceleration_at(coords, spin, x, v, force)
+    acc_ref, lorentz_ref, ierr_ref = bs.acceleration_full_metric_at(coords, spin, x, v, force)
+    assert ierr == 0 and ierr_ref == 0
+    assert x.shape[1] > 200 and np.all(lorentz_ref > 0)
+    assert np.allclose(lorentz, lorentz_ref, rtol=1e-10, atol=0)
+    scale = np.linalg.norm(acc_ref, axis=0)
+    assert (np.linalg.norm(acc - acc_ref, axis=0) / scale).max() < 1e-9

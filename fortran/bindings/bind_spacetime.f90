@@ -7,9 +7,10 @@ module bind_spacetime
    use spacetime_kerr_bl, only: kerr_bl_metric
    use spacetime_kerr_ks, only: kerr_ks_metric
    use kerr_geometry, only: kerr_radius
+   use relativistic_acceleration, only: metric_acceleration
    implicit none
    private
-   public :: metric_at, acceleration_at, radius_at
+   public :: metric_at, acceleration_at, acceleration_full_metric_at, radius_at
 
 contains
 
@@ -56,6 +57,31 @@ contains
       end do
       !$omp end parallel do
    end subroutine acceleration_at
+
+   !> eq. (3.16) through the full matrices g, g^{-1}, d_i g (the general form of
+   !! relativistic_acceleration, not the engine's outer-product path): the reference that
+   !! the engine's accelerations are tested against; coords 2 = BL, 3 = KS
+   subroutine acceleration_full_metric_at(n, coords, spin, x, v, force, acc, lorentz, ierr)
+      integer(c_int), intent(in) :: n, coords
+      real(c_double), intent(in) :: spin, x(3, n), v(3, n), force(4, n)
+      real(c_double), intent(out) :: acc(3, n), lorentz(n)
+      integer(c_int), intent(out) :: ierr
+      real(c_double) :: g(4, 4), ginv(4, 4), dg(4, 4, 3)
+      integer :: k
+      ierr = 0
+      if (coords /= coords_bl .and. coords /= coords_ks) then
+         ierr = 1
+         return
+      end if
+      do k = 1, n
+         if (coords == coords_bl) then
+            call kerr_bl_metric(spin, x(:, k), g, ginv, dg)
+         else
+            call kerr_ks_metric(spin, x(:, k), g, ginv, dg)
+         end if
+         call metric_acceleration(g, ginv, dg, v(:, k), force(:, k), acc(:, k), lorentz(k))
+      end do
+   end subroutine acceleration_full_metric_at
 
    !> Kerr radial coordinate r(x) of eq. (B.2) at n points
    subroutine radius_at(n, spin, x, r)

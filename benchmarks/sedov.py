@@ -10,7 +10,7 @@ solution (L1 over r < 1.2 R_s). t_end = 0.04 puts R_s = 0.318 at 2.6 h (the coar
 inside the free edge of the ball, whose SPH density deficit reaches 2h inwards.
 
 Writes docs/results/sph_validation.md (section sedov) and docs/results/sedov_density.png.
-Run: python benchmarks/sedov.py [--n-side 16 24 32] [--reuse]
+Run: python benchmarks/sedov.py [--n-side 16 24 32] [--reuse] [--set alpha_min=1 ...]
      (about 8 minutes on 2 cores for 16, 24, 32; --reuse analyses existing runs)
 """
 
@@ -36,7 +36,24 @@ L1_RADIUS = 1.2
 BIN_SPACING = 0.25
 
 
-def run_resolution(n_side: int, out_root: Path, reuse: bool, t_end: float) -> dict:
+def parse_setting(item: str) -> tuple[str, object]:
+    """'key=value' of --set: a number, a logical (.true./.false.) or a string."""
+    key, _, text = item.partition("=")
+    if not key or not text:
+        raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+    low = text.strip().lower()
+    if low in (".true.", "true", "t"):
+        return key.strip(), True
+    if low in (".false.", "false", "f"):
+        return key.strip(), False
+    try:
+        return key.strip(), float(text)
+    except ValueError:
+        return key.strip(), text.strip().strip("'\"")
+
+
+def run_resolution(n_side: int, out_root: Path, reuse: bool, t_end: float,
+                   numerics: dict) -> dict:
     work = out_root / f"n{n_side}"
     out = work / "out"
     work.mkdir(parents=True, exist_ok=True)
@@ -50,7 +67,7 @@ def run_resolution(n_side: int, out_root: Path, reuse: bool, t_end: float) -> di
                     "dt_output": DT_OUTPUT, "dt_checkpoint": 10.0, "overwrite": True},
             "star": {"gamma": GAMMA},
             "particles": {"ic_file": str(work / "ic.h5")},
-            "numerics": {"self_gravity": False},
+            "numerics": {"self_gravity": False, **numerics},
         })
         wall = val.run_scene(nml)
     timing = val.read_timing(out)
@@ -111,9 +128,12 @@ def main():
     ap.add_argument("--section", default="sedov",
                     help="section of docs/results/sph_validation.md (and name of the PNG)")
     ap.add_argument("--note", default="", help="a sentence for the record (e.g. a modified engine)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a &numerics key for all runs, e.g. alpha_min=1 or viscosity_switch=morris_monaghan")
     args = ap.parse_args()
+    numerics = dict(parse_setting(item) for item in args.set)
 
-    results = [run_resolution(k, args.out, args.reuse, args.t_end) for k in args.n_side]
+    results = [run_resolution(k, args.out, args.reuse, args.t_end, numerics) for k in args.n_side]
 
     shock_rows = []
     for res in results:
@@ -151,15 +171,19 @@ def main():
 
     t_end = results[-1]["rows"][-1]["t"]
     title = "Sedov–Taylor blast (issue 3, item 3)" if args.section == "sedov" else f"Sedov–Taylor: {args.section}"
+    settings = ", ".join(f"{k} = {v}" for k, v in numerics.items())
+    settings = f"&numerics set for these runs: {settings}." if settings else ""
     text = f"""## {title}
 
 {_record.provenance()}
 
 {args.note}
 
+{settings}
+
 Set-up: ball of radius 0.5 cut from an FCC lattice, rho0 = 1, E = 1 in the ~64 central
 particles (cubic-spline weights), u0 = 1e-6 E/M, gamma = 5/3, no self-gravity, default
-numerics (courant 0.3, cubic spline, eta = 1.2). Exact solution: R_s = xi0 (E t²/rho0)^(1/5),
+numerics unless set above (courant 0.3, cubic spline, eta = 1.2). Exact solution: R_s = xi0 (E t²/rho0)^(1/5),
 xi0 = {tp.sedov_xi0(GAMMA):.5f}. The SPH shock radius is the outer half-height radius of
 the radially binned SPH density (bins of {BIN_SPACING} lattice spacings; the smoothed jump
 crosses half height at the jump); the radius of the density maximum, which sits about

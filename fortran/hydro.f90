@@ -1,6 +1,7 @@
 !> hydro: SPH momentum and energy equations with grad-h terms, artificial viscosity with
-!! the Morris & Monaghan (1997) switch and the Balsara (1995) limiter, and the signal
-!! velocity for the Courant condition.
+!! two switches for alpha (Cullen & Dehnen 2010 in the form of Price et al. 2018; Morris &
+!! Monaghan 1997), the Balsara (1995) limiter, and the signal velocity for the Courant
+!! condition.
 !!
 !! With A_a = P_a/(Omega_a rho_a^2), F_ab(h) = dW/dr(r_ab, h) (<= 0), e_ab = (r_a - r_b)/r_ab,
 !! v_ab = v_a - v_b and w_ab = v_ab . e_ab (Springel & Hernquist 2002; Price 2012, eqs. 35, 39):
@@ -15,6 +16,11 @@
 !! pairs with its partner (energy), so sum_a m_a a_a = 0 and
 !! sum_a m_a (v_a . a_a + du_a/dt) = 0 hold to round-off.
 !!
+!! Relativistic runs (optional argument lorentz = Gamma): the SPH sums use the coordinate
+!! density D = Gamma rho, so the pressure term takes P/D = (gamma - 1) u/Gamma, while the
+!! sound speed is that of the fluid, c = c(u) (docs/decisions/relativistic-coupling.md).
+!! Without lorentz, Gamma = 1.
+!!
 !! Outputs are split: acc_pressure is the SPH estimate of -grad P / rho (the grad-h
 !! form), acc_visc the viscous part, dudt the total (pressure + shock heating).
 !! vsig_a = max_b (c_a + c_b - 3 min(w_ab, 0)) (at least c_a) for dt = C h / vsig.
@@ -26,9 +32,21 @@
 !! added to acc_gravity_gradh (pass the tree-gravity acceleration to accumulate it there).
 !! It runs over the same pairs as the pressure term.
 !!
-!! Viscosity switch (Morris & Monaghan 1997, in the form of Rosswog et al. 2000):
-!!   d alpha_a/dt = -(alpha_a - alpha_min)/tau_a + max(-div v_a, 0) (alpha_max - alpha_a),
-!!   tau_a = h_a/(ell c_a);  Balsara: f_a = |div v|/(|div v| + |curl v| + eps c_a/h_a).
+!! Viscosity switches (&numerics viscosity_switch; docs/decisions/viscosity-switch.md):
+!!  'cullen_dehnen' (Cullen & Dehnen 2010, MNRAS 408, 669, in the form of Price et al.
+!!   2018, PASA 35, e031, Sec. 2.2.9), from the time derivative of div v:
+!!     A_a = xi_a max(-d(div v_a)/dt, 0),
+!!     alpha_loc,a = min(10 h_a^2 A_a / c_a^2, alpha_max)   (at least alpha_min; alpha_max = 1),
+!!     alpha_a = alpha_loc,a at once where alpha_loc,a > alpha_a, otherwise alpha_a decays
+!!     towards alpha_loc,a on tau_a = h_a/(sigma c_a), sigma = 0.1 (exactly, over the step:
+!!     alpha_a - alpha_loc,a shrinks by exp(-dt/tau_a)),
+!!     xi_a = max(-div v_a, 0)^2 / (max(-div v_a, 0)^2 + |curl v_a|^2)  (1 where both vanish),
+!!   the Balsara-type limiter of Phantom's shock_capturing module (squared, compression only).
+!!  'morris_monaghan' (Morris & Monaghan 1997, in the form of Rosswog et al. 2000):
+!!     d alpha_a/dt = -(alpha_a - alpha_min)/tau_a + max(-div v_a, 0) (alpha_max - alpha_a),
+!!     tau_a = h_a/(ell c_a), ell = 0.1, alpha_max = 1.5.
+!! Either way the force uses alpha_a f_a with the Balsara limiter
+!!   f_a = |div v|/(|div v| + |curl v| + eps c_a/h_a).
 module hydro
    use kinds, only: dp
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df
@@ -39,8 +57,19 @@ module hydro
 
    real(dp), parameter, public :: alpha_min_default = 0.1_dp
    real(dp), parameter, public :: alpha_max_default = 1.5_dp
-   !> ell in tau = h/(ell c): the decay of alpha takes 1/ell sound crossings of h
+   !> ell (Morris & Monaghan) or sigma (Cullen & Dehnen) in tau = h/(ell c): the decay of
+   !! alpha takes 1/ell sound crossings of h
    real(dp), parameter, public :: alpha_decay_default = 0.1_dp
+   !> the 10 in alpha_loc = 10 h^2 A / c^2 (Price et al. 2018, Sec. 2.2.9)
+   real(dp), parameter :: cullen_dehnen_source = 10.0_dp
+
+   !> &numerics viscosity_switch: the names, in the order of the ids below
+   integer, parameter, public :: viscosity_cullen_dehnen = 1, viscosity_morris_monaghan = 2
+   character(len=*), parameter, public :: viscosity_switch_names(2) = &
+                                          [character(len=15) :: 'cullen_dehnen', 'morris_monaghan']
+   !> alpha_max of each switch (by id): Phantom's 1 for Cullen & Dehnen (1.5 broadens the
+   !! Sedov shock: docs/decisions/viscosity-switch.md), 1.5 for Morris & Monaghan
+   real(dp), parameter, public :: viscosity_alpha_max(2) = [1.0_dp, alpha_max_default]
    !> the 3 in v_sig = c_a + c_b - 3 w (Monaghan 1997, Springel 2005)
    real(dp), parameter :: vsig_beta = 3.0_dp
    !> eps in the Balsara factor's denominator, eps c/h, against 0/0
@@ -49,16 +78,18 @@ module hydro
    integer, parameter, public :: hydro_err_input = 1
 
    public :: hydro_forces, viscosity_switch_rate, balsara_factor
+   public :: cullen_dehnen_alpha, cullen_dehnen_limiter, viscosity_switch_from_name
 
 contains
 
    !> Pressure and viscous accelerations, du/dt and signal velocity of the active
    !! particles (caller order). The tree must hold the current positions, masses and
    !! smoothing lengths (density_solve leaves it so). All inputs (n) or (3,n):
-   !! vel, rho, u (specific internal energy), omega (grad-h factor), alpha (viscosity
-   !! parameter), balsara (limiter factor in [0,1]; 1 disables it). gamma: EOS index.
+   !! vel, rho (the density of the SPH sums), u (specific internal energy), omega (grad-h
+   !! factor), alpha (viscosity parameter), balsara (limiter factor in [0,1]; 1 disables
+   !! it). gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed from u).
    subroutine hydro_forces(t, n, vel, rho, u, omega, alpha, balsara, active, gamma, &
-                           acc_pressure, acc_visc, dudt, vsig, ierr, zeta, acc_gravity_gradh)
+                           acc_pressure, acc_visc, dudt, vsig, ierr, zeta, acc_gravity_gradh, lorentz)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: vel(3, n), rho(n), u(n), omega(n), alpha(n), balsara(n), gamma
@@ -67,10 +98,11 @@ contains
       integer, intent(out) :: ierr
       real(dp), intent(in), optional :: zeta(n)
       real(dp), intent(inout), optional :: acc_gravity_gradh(3, n)
+      real(dp), intent(in), optional :: lorentz(n)
       real(dp), allocatable :: tv(:, :), aux(:, :)
       integer, allocatable :: leaves(:)
       integer :: k, i, il, e
-      logical :: with_zeta
+      logical :: with_zeta, with_lorentz
       ierr = 0
       if (n /= t%n .or. .not. (gamma > 1.0_dp)) then
          ierr = hydro_err_input
@@ -79,12 +111,17 @@ contains
       ! per-particle quantities in tree order: v, A = P/(Omega rho^2), c, alpha f, rho,
       ! zeta/(2 Omega)
       with_zeta = present(zeta) .and. present(acc_gravity_gradh)
+      with_lorentz = present(lorentz)
       allocate (tv(3, n), aux(5, n))
       !$omp parallel do schedule(static) private(i)
       do k = 1, n
          i = t%order(k)
          tv(:, k) = vel(:, i)
-         aux(1, k) = (gamma - 1.0_dp)*u(i)/(omega(i)*rho(i))
+         if (with_lorentz) then
+            aux(1, k) = (gamma - 1.0_dp)*(u(i)/lorentz(i))/(omega(i)*rho(i))
+         else
+            aux(1, k) = (gamma - 1.0_dp)*u(i)/(omega(i)*rho(i))
+         end if
          aux(2, k) = eos_sound_speed(gamma, u(i))
          aux(3, k) = alpha(i)*balsara(i)
          aux(4, k) = rho(i)
@@ -218,6 +255,58 @@ contains
       end do
       !$omp end parallel do
    end subroutine viscosity_switch_rate
+
+   !> alpha after a step of length dt of the Cullen & Dehnen switch (module header), from
+   !! alpha_old, h, u, div v, |curl v| and d(div v)/dt at the step's end
+   pure elemental function cullen_dehnen_alpha(alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, &
+                                                alpha_min, alpha_max, sigma) result(alpha)
+      real(dp), intent(in) :: alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, alpha_min, alpha_max, sigma
+      real(dp) :: alpha
+      real(dp) :: c, c2, source, alpha_loc
+      c = eos_sound_speed(gamma, u)
+      c2 = c*c
+      source = cullen_dehnen_source*h*h*cullen_dehnen_limiter(divv, curlv)*max(-ddivv_dt, 0.0_dp)
+      ! min(source/c^2, alpha_max) without dividing by a vanishing c^2
+      if (source > 0.0_dp .and. source >= alpha_max*c2) then
+         alpha_loc = alpha_max
+      else if (source > 0.0_dp) then
+         alpha_loc = source/c2
+      else
+         alpha_loc = 0.0_dp
+      end if
+      alpha_loc = max(alpha_loc, alpha_min)
+      if (alpha_loc >= alpha_old) then
+         alpha = alpha_loc
+      else
+         alpha = alpha_loc + (alpha_old - alpha_loc)*exp(-sigma*c*dt/h)
+      end if
+      alpha = min(max(alpha, alpha_min), alpha_max)
+   end function cullen_dehnen_alpha
+
+   !> xi = max(-div v, 0)^2 / (max(-div v, 0)^2 + |curl v|^2), 1 where both vanish
+   pure elemental function cullen_dehnen_limiter(divv, curlv) result(xi)
+      real(dp), intent(in) :: divv, curlv
+      real(dp) :: xi
+      real(dp) :: compression, den
+      compression = max(-divv, 0.0_dp)**2
+      den = compression + curlv*curlv
+      if (den > 0.0_dp) then
+         xi = compression/den
+      else
+         xi = 1.0_dp
+      end if
+   end function cullen_dehnen_limiter
+
+   !> the id of a viscosity_switch_names entry; 0 when the name is not one of them
+   pure function viscosity_switch_from_name(name) result(id)
+      character(len=*), intent(in) :: name
+      integer :: id
+      integer :: k
+      id = 0
+      do k = 1, size(viscosity_switch_names)
+         if (trim(name) == trim(viscosity_switch_names(k))) id = k
+      end do
+   end function viscosity_switch_from_name
 
    !> Balsara (1995) limiter f = |div v|/(|div v| + |curl v| + eps c/h) (all particles)
    subroutine balsara_factor(n, h, u, divv, curlv, gamma, f)

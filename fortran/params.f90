@@ -6,6 +6,7 @@ module params
    use kinds, only: dp
    use units, only: unit_system_t, geometric_units, time_unit_seconds
    use spacetime, only: coords_from_name, coords_names
+   use hydro, only: viscosity_switch_from_name, viscosity_switch_names, viscosity_cullen_dehnen, viscosity_alpha_max
    implicit none
    private
 
@@ -65,7 +66,9 @@ module params
       integer :: order = 0                 !< integrator order: 0 = auto (4 geodesic, 2 SPH), 2 or 4
       real(dp) :: accretion_margin = 0.01_dp
       logical :: self_gravity = .true.
-      real(dp) :: alpha_min = 0.1_dp        !< floor of the viscosity switch (Morris & Monaghan 1997)
+      real(dp) :: alpha_min = 0.1_dp        !< floor of the viscosity parameter alpha
+      character(len=name_len) :: viscosity_switch_name = 'cullen_dehnen'
+      integer :: viscosity_switch = viscosity_cullen_dehnen   !< hydro.f90 id of viscosity_switch_name
       logical :: global_timestep = .false.
       ! derived
       type(unit_system_t) :: units
@@ -366,26 +369,29 @@ contains
       real(dp) :: accretion_margin
       logical :: self_gravity, global_timestep
       real(dp) :: alpha_min
+      character(len=name_len) :: viscosity_switch
       integer :: ios
       character(len=msg_len) :: iomsg
       namelist /numerics/ eta_orbit, courant, eta_force, theta_open, kick_tolerance, max_level, n_core, &
-         order, accretion_margin, self_gravity, global_timestep, alpha_min
+         order, accretion_margin, self_gravity, global_timestep, alpha_min, viscosity_switch
       eta_orbit = p%eta_orbit; courant = p%courant; eta_force = p%eta_force; theta_open = p%theta_open
       kick_tolerance = p%kick_tolerance; max_level = p%max_level; n_core = p%n_core
       order = p%order; accretion_margin = p%accretion_margin
       self_gravity = p%self_gravity; global_timestep = p%global_timestep; alpha_min = p%alpha_min
+      viscosity_switch = p%viscosity_switch_name
       rewind (unit)
       read (unit, nml=numerics, iostat=ios, iomsg=iomsg)
       if (ios /= 0) then
          call read_failed('numerics', ios, iomsg, 'eta_orbit, courant, eta_force, theta_open, '// &
                           'kick_tolerance, max_level, n_core, order, accretion_margin, self_gravity, '// &
-                          'global_timestep, alpha_min', ierr, msg)
+                          'global_timestep, alpha_min, viscosity_switch', ierr, msg)
          if (ierr /= 0) return
       end if
       p%eta_orbit = eta_orbit; p%courant = courant; p%eta_force = eta_force; p%theta_open = theta_open
       p%kick_tolerance = kick_tolerance; p%max_level = max_level; p%n_core = n_core
       p%order = order; p%accretion_margin = accretion_margin
       p%self_gravity = self_gravity; p%global_timestep = global_timestep; p%alpha_min = alpha_min
+      p%viscosity_switch_name = viscosity_switch
    end subroutine read_numerics
 
    !> ranges and combinations; also derives coords, units and t_unit_code
@@ -489,8 +495,15 @@ contains
          call return_error('numerics.accretion_margin = 0 with blackhole.coords = ''BL'': BL is singular at the '// &
                            'horizon, use a margin > 0')
 
-      if (.not. (p%alpha_min >= 0.0_dp .and. p%alpha_min <= 1.5_dp)) &
-         call return_error('numerics.alpha_min = '//fmt(p%alpha_min)//': must satisfy 0 <= alpha_min <= 1.5 (alpha_max)')
+      p%viscosity_switch = viscosity_switch_from_name(p%viscosity_switch_name)
+      if (p%viscosity_switch == 0) then
+         call return_error('numerics.viscosity_switch = '''//trim(p%viscosity_switch_name)//''': must be one of '// &
+                           join(viscosity_switch_names))
+      else if (.not. (p%alpha_min >= 0.0_dp .and. p%alpha_min <= viscosity_alpha_max(p%viscosity_switch))) then
+         call return_error('numerics.alpha_min = '//fmt(p%alpha_min)//': must satisfy 0 <= alpha_min <= '// &
+                           fmt(viscosity_alpha_max(p%viscosity_switch))//' (alpha_max of viscosity_switch '''// &
+                           trim(p%viscosity_switch_name)//''')')
+      end if
 
       p%units = geometric_units(p%bh_mass_msun)
       seconds = time_unit_seconds(p%t_unit, p%units)
@@ -570,7 +583,8 @@ contains
       write (unit, f_real) 'accretion_margin', p%accretion_margin, 'r_acc = (1 + margin) r+'
       write (unit, f_log) 'self_gravity', p%self_gravity, ''
       write (unit, f_log) 'global_timestep', p%global_timestep, '(all particles on the smallest step)'
-      write (unit, f_real) 'alpha_min', p%alpha_min, '(viscosity switch floor; alpha_max = 1.5)'
+      write (unit, f_real) 'alpha_min', p%alpha_min, '(floor of the viscosity parameter; alpha_max = 1 cullen_dehnen, 1.5 morris_monaghan)'
+      write (unit, f_str) 'viscosity_switch', trim(p%viscosity_switch_name), ''
    end subroutine params_write
 
    pure function join(names) result(text)

@@ -93,6 +93,7 @@ contains
       scene%cfg%self_gravity = p%self_gravity
       scene%cfg%global_timestep = p%global_timestep
       scene%cfg%alpha_min = p%alpha_min
+      scene%cfg%viscosity_switch = p%viscosity_switch
       scene%header%scene = p%scene
       scene%header%gamma = p%gamma
       star_units = stellar_units(p%star_mass_msun, p%star_radius_rsun)

@@ -32,7 +32,7 @@ module sph_evolve
    use tree, only: tree_t, tree_build, tree_refresh, tree_neighbours
    use density, only: density_solve, density_tol_default, density_err_unconverged
    use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, alpha_min_default, alpha_max_default, &
-                    alpha_decay_default
+                    alpha_decay_default, cullen_dehnen_alpha, viscosity_cullen_dehnen, viscosity_alpha_max
    use gravity, only: gravity_tree
    use kernel, only: kernel_radius, eta_default
    use timing
@@ -44,8 +44,10 @@ module sph_evolve
    !> at most this fraction of particles active: refresh the tree instead of rebuilding
    real(dp), parameter :: rebuild_fraction = 0.05_dp
    integer, parameter :: max_neighbours_limiter = 4096
-   !> u / Gamma for the hydro call, grown only when the particle count grows
-   real(dp), allocatable, save :: u_eff(:)
+   !> div v of each particle before the density solve of the current substep (for an active
+   !! particle: at the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen
+   !! switch; grown only when the particle count grows
+   real(dp), allocatable, save :: divv_start(:)
    !> a particle whose step fails inside capture_factor r_acc is accreted (docs/decisions/accretion.md)
    real(dp), parameter :: capture_factor = 1.5_dp
 
@@ -70,6 +72,7 @@ module sph_evolve
       logical :: limiter = .true.
       logical :: global_timestep = .false.  !< every particle on the smallest step (for comparisons)
       real(dp) :: alpha_min = alpha_min_default
+      integer :: viscosity_switch = viscosity_cullen_dehnen   !< hydro.f90 viscosity_switch_names id
       procedure(acceleration_fn), pointer, nopass :: accel => null()
    end type sph_config_t
 
@@ -263,7 +266,7 @@ contains
       integer, intent(in) :: k
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
-      real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new, dalpha
+      real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new
       integer :: n_eval, wanted
       logical :: converged
 
@@ -300,9 +303,7 @@ contains
          parts%u(k) = parts%upred(k)
          parts%dudt(k) = 0.0_dp
       end if
-      ! viscosity switch: source from the compression, decay over a few h/c
-      call viscosity_rate(cfg, parts, k, dalpha)
-      parts%alpha(k) = min(max(parts%alpha(k) + dt*dalpha, cfg%alpha_min), alpha_max_default)
+      call viscosity_update(cfg, parts, k, dt)
 
       ok = all(abs(parts%vel(:, k)) <= huge(1.0_dp)) .and. all(abs(parts%pos(:, k)) <= huge(1.0_dp)) &
            .and. abs(parts%u(k)) <= huge(1.0_dp) .and. lorentz_new > 0.0_dp
@@ -335,19 +336,29 @@ contains
       end if
    end function close_step
 
-   subroutine viscosity_rate(cfg, parts, k, dalpha)
+   !> alpha of particle k at the end of its step of length dt (hydro.f90): Cullen & Dehnen
+   !! with d(div v)/dt as the backward difference of div v over the step, or the Morris &
+   !! Monaghan rate integrated explicitly
+   subroutine viscosity_update(cfg, parts, k, dt)
       type(sph_config_t), intent(in) :: cfg
-      type(particles_t), intent(in) :: parts
+      type(particles_t), intent(inout) :: parts
       integer, intent(in) :: k
-      real(dp), intent(out) :: dalpha
+      real(dp), intent(in) :: dt
       real(dp) :: rate(1)
       logical :: act(1)
-      act = .true.
-      rate = 0.0_dp
-      call viscosity_switch_rate(1, parts%h(k:k), parts%u(k:k), parts%divv(k:k), parts%alpha(k:k), cfg%gamma, &
-                                 cfg%alpha_min, alpha_max_default, alpha_decay_default, act, rate)
-      dalpha = rate(1)
-   end subroutine viscosity_rate
+      if (cfg%viscosity_switch == viscosity_cullen_dehnen) then
+         parts%alpha(k) = cullen_dehnen_alpha(parts%alpha(k), dt, parts%h(k), parts%u(k), parts%divv(k), &
+                                              parts%curlv(k), (parts%divv(k) - divv_start(k))/dt, cfg%gamma, &
+                                              cfg%alpha_min, viscosity_alpha_max(viscosity_cullen_dehnen), &
+                                              alpha_decay_default)
+      else
+         act = .true.
+         rate = 0.0_dp
+         call viscosity_switch_rate(1, parts%h(k:k), parts%u(k:k), parts%divv(k:k), parts%alpha(k:k), cfg%gamma, &
+                                    cfg%alpha_min, alpha_max_default, alpha_decay_default, act, rate)
+         parts%alpha(k) = min(max(parts%alpha(k) + dt*rate(1), cfg%alpha_min), alpha_max_default)
+      end if
+   end subroutine viscosity_update
 
    !> F_lam = (d_lam P / rho + d_lam Phi) / omega from the SPH forces (see the header)
    subroutine force_covector(cfg, parts, k, force)
@@ -450,6 +461,13 @@ contains
       end if
 
       call timer_start(timer, part_density)
+      if (.not. allocated(divv_start)) then
+         allocate (divv_start(n))
+      else if (size(divv_start) < n) then
+         deallocate (divv_start)
+         allocate (divv_start(n))
+      end if
+      divv_start(1:n) = parts%divv(1:n)
       call density_solve(t, n, parts%vpred(:, 1:n), parts%active(1:n), eta_default, density_tol_default, &
                          parts%h(1:n), parts%density_sph(1:n), parts%omega(1:n), parts%divv(1:n), &
                          parts%curlv(1:n), parts%zeta(1:n), ierr, nfail)
@@ -494,18 +512,6 @@ contains
       end if
 
       call timer_start(timer, part_hydro)
-      if (.not. allocated(u_eff)) then
-         allocate (u_eff(n))
-      else if (size(u_eff) < n) then
-         deallocate (u_eff)
-         allocate (u_eff(n))
-      end if
-      ! the SPH sums use D; P = (gamma - 1) rho u with rho = D / Gamma, hence u / Gamma
-      !$omp parallel do schedule(static)
-      do k = 1, n
-         u_eff(k) = parts%upred(k)/parts%lorentz(k)
-      end do
-      !$omp end parallel do
       call balsara_factor(n, parts%h(1:n), parts%upred(1:n), parts%divv(1:n), parts%curlv(1:n), cfg%gamma, &
                           parts%balsara(1:n))
       !$omp parallel do schedule(static)
@@ -514,15 +520,19 @@ contains
       end do
       !$omp end parallel do
       if (cfg%self_gravity) then
-         ! with the softening-gradient term of self-gravity added to acc_grav
-         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), u_eff(1:n), parts%omega(1:n), &
+         ! with the softening-gradient term of self-gravity added to acc_grav; the SPH sums use
+         ! D, so the pressure takes u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the
+         ! sound speed u
+         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
                            parts%acc_sph(:, 1:n), parts%acc(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
-                           zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n))
+                           zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n), &
+                           lorentz=parts%lorentz(1:n))
       else
-         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), u_eff(1:n), parts%omega(1:n), &
+         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
-                           parts%acc_sph(:, 1:n), parts%acc(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr)
+                           parts%acc_sph(:, 1:n), parts%acc(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
+                           lorentz=parts%lorentz(1:n))
       end if
       call timer_stop(timer, part_hydro)
       if (ierr /= 0) then

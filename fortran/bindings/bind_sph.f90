@@ -8,12 +8,12 @@ module bind_sph
    use omp_lib, only: omp_get_wtime
    use density, only: density_solve
    use gravity, only: gravity_tree, gravity_direct
-   use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor
+   use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, cullen_dehnen_alpha
    use kernel, only: kernel_w, kernel_dwdr, kernel_dwdh, soft_phi, soft_dphidr, soft_dphidh
    implicit none
    private
    public :: sph_density, tree_neighbour_lists, gravity_tree_eval, gravity_direct_eval
-   public :: hydro_eval, viscosity_switch_eval, balsara_eval, kernel_eval, sph_step_eval
+   public :: hydro_eval, viscosity_switch_eval, cullen_dehnen_eval, balsara_eval, kernel_eval, sph_step_eval
    public :: tree_order_eval
 
 contains
@@ -146,6 +146,16 @@ contains
       call viscosity_switch_rate(n, h, u, divv, alpha, gamma, alpha_min, alpha_max, ell, act, &
                                  dalphadt)
    end subroutine viscosity_switch_eval
+
+   !> alpha after one step of length dt(i) of the Cullen & Dehnen switch (all particles)
+   subroutine cullen_dehnen_eval(n, alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, alpha_min, &
+                                 alpha_max, sigma, alpha)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: alpha_old(n), dt(n), h(n), u(n), divv(n), curlv(n), ddivv_dt(n)
+      real(c_double), intent(in) :: gamma, alpha_min, alpha_max, sigma
+      real(c_double), intent(out) :: alpha(n)
+      alpha = cullen_dehnen_alpha(alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, alpha_min, alpha_max, sigma)
+   end subroutine cullen_dehnen_eval
 
    !> Balsara limiter factor
    subroutine balsara_eval(n, h, u, divv, curlv, gamma, f)

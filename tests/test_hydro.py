@@ -194,3 +194,76 @@ def test_coincident_particles_stay_finite():
         assert np.all(np.isfinite(val)), key
     for acc, pot in (gravity.tree_gravity(pos, m, d["h"]), gravity.direct_gravity(pos, m, d["h"])):
         assert np.all(np.isfinite(acc)) and np.all(np.isfinite(pot))
+
+
+# --- the Cullen & Dehnen switch (fortran/hydro.f90 cullen_dehnen_alpha) -------------------
+CD_ALPHA_MIN, CD_ALPHA_MAX, CD_SIGMA = 0.1, 1.0, 0.1
+
+
+def cullen_dehnen(alpha_old, dt, h, u, divv, curlv, ddivv_dt):
+    from pytdek import _tdek
+    arrs = [np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), np.shape(h)))
+            for x in (alpha_old, dt, h, u, divv, curlv, ddivv_dt)]
+    return _tdek.bind_sph.cullen_dehnen_eval(*arrs, GAMMA, CD_ALPHA_MIN, CD_ALPHA_MAX, CD_SIGMA)
+
+
+def test_cullen_dehnen_rises_at_once_at_a_compression():
+    """alpha jumps to alpha_loc = min(10 h^2 xi max(-d(div v)/dt, 0) / c^2, alpha_max) within
+    one step however short, where Morris & Monaghan would have risen by ~dt |div v|"""
+    h = np.full(4, 0.1)
+    u = 1.0
+    c2 = GAMMA * (GAMMA - 1.0) * u
+    dt = 1e-8
+    # xi = 1 (no curl); xi = 1/2 (|curl v| = |div v|); a strong compression; expansion (xi = 0)
+    divv = np.array([-1.0, -1.0, -1.0, 1.0])
+    curlv = np.array([0.0, 1.0, 0.0, 1.0])
+    ddivv_dt = np.array([-0.6, -0.6, -1e3, -0.6]) * c2 / (10.0 * 0.1**2)
+    alpha = cullen_dehnen(CD_ALPHA_MIN, dt, h, u, divv, curlv, ddivv_dt)
+    np.testing.assert_allclose(alpha, [0.6, 0.3, CD_ALPHA_MAX, CD_ALPHA_MIN], rtol=1e-13)
+    mm = sph.viscosity_switch_rate(h, np.full(4, u), divv, np.full(4, CD_ALPHA_MIN)) * dt
+    assert np.all(np.abs(mm) < 1e-7)
+    # no rise where div v is constant (d(div v)/dt = 0), however strong the compression
+    assert np.all(cullen_dehnen(CD_ALPHA_MIN, dt, h, u, divv, curlv, 0.0) == CD_ALPHA_MIN)
+
+
+def test_cullen_dehnen_decays_on_tau_without_compression():
+    """div v = 0: alpha - alpha_min shrinks by exp(-dt/tau), tau = h/(sigma c), exactly,
+    in one step or many"""
+    h, u = np.array([0.1, 0.02]), np.array([1.0, 0.3])
+    c = np.sqrt(GAMMA * (GAMMA - 1.0) * u)
+    tau = h / (CD_SIGMA * c)
+    one = cullen_dehnen(CD_ALPHA_MAX, tau, h, u, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose((one - CD_ALPHA_MIN) / (CD_ALPHA_MAX - CD_ALPHA_MIN), np.exp(-1.0), rtol=1e-13)
+    alpha = np.full(2, CD_ALPHA_MAX)
+    for _ in range(64):
+        alpha = cullen_dehnen(alpha, tau / 64, h, u, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose(alpha, one, rtol=1e-12)
+    # towards alpha_loc, not below it, when a weaker compression persists
+    weak = cullen_dehnen(CD_ALPHA_MAX, 10 * tau, h, u, -1.0, 0.0, -0.3 * c**2 / (10.0 * h**2))
+    np.testing.assert_allclose(weak, 0.3 + (CD_ALPHA_MAX - 0.3) * np.exp(-10.0), rtol=1e-12)
+
+
+def test_lorentz_factor_scales_pressure_not_sound_speed():
+    """With Gamma the pressure term uses u / Gamma and the sound speed u (fortran/hydro.f90):
+    forces and du/dt as for u / Gamma without Gamma, the signal velocity as for u"""
+    from pytdek import _tdek
+    rng = np.random.default_rng(2)
+    pos = lattice(6) + rng.uniform(-0.1, 0.1, (216, 3))
+    n = len(pos)
+    m = np.full(n, 1.0)
+    vel = rng.normal(size=(n, 3)) * 0.05
+    d = sph.density_full(pos, m, vel)
+    u = rng.uniform(0.5, 1.0, n)
+    lorentz = rng.uniform(1.0, 1.5, n)
+    arrs = [np.ascontiguousarray(x) for x in (m, d["h"], d["rho"], u, d["omega"], np.full(n, 0.0),
+                                              np.ones(n), d["zeta"])]
+    ap, av, agz, dudt, vsig, ierr = _tdek.bind_sph.hydro_lorentz_eval(
+        pos.T, vel.T, *arrs, GAMMA, lorentz, np.ones(n, dtype=np.int32))
+    assert ierr == 0
+    plain = sph.hydro_forces(pos, vel, m, d["h"], d["rho"], u / lorentz, d["omega"], alpha=0.0,
+                             zeta=d["zeta"])
+    np.testing.assert_allclose(ap.T, plain["acc_pressure"], rtol=1e-12, atol=1e-14 * np.abs(ap).max())
+    np.testing.assert_allclose(dudt, plain["dudt"], rtol=1e-12, atol=1e-14 * np.abs(dudt).max())
+    with_u = sph.hydro_forces(pos, vel, m, d["h"], d["rho"], u, d["omega"], alpha=0.0)
+    np.testing.assert_array_equal(vsig, with_u["vsig"])
+    assert np.all(vsig > plain["vsig"])

@@ -114,3 +114,15 @@ def test_not_timelike_initial_velocity(tmp_path):
     groups = geodesic_groups(tmp_path)
     write_test_particles(tmp_path / "tp.h5", [[10.0, 0.0, 0.0]], [[0.0, 1.2, 0.0]])
     assert_rejected(tmp_path, namelist(**groups), "particles.ic_file", "timelike")
+
+
+def test_viscosity_switch_names_and_alpha_range(tmp_path):
+    assert_rejected(tmp_path, namelist(**geodesic_groups(tmp_path, numerics__viscosity_switch="balsara")),
+                    "numerics.viscosity_switch = 'balsara'", "'cullen_dehnen', 'morris_monaghan'")
+    # alpha_min may not exceed the switch's alpha_max: 1 (Cullen & Dehnen), 1.5 (Morris & Monaghan)
+    assert_rejected(tmp_path, namelist(**geodesic_groups(tmp_path, numerics__alpha_min=1.2)),
+                    "numerics.alpha_min", "cullen_dehnen")
+    groups = geodesic_groups(tmp_path, numerics__alpha_min=1.2, numerics__viscosity_switch="morris_monaghan")
+    result = run_engine_nml(tmp_path, namelist(**groups), check=True)
+    assert result.returncode == 0, result.stderr
+    assert "'morris_monaghan'" in result.stdout

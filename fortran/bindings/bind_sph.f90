@@ -13,7 +13,8 @@ module bind_sph
    implicit none
    private
    public :: sph_density, tree_neighbour_lists, gravity_tree_eval, gravity_direct_eval
-   public :: hydro_eval, viscosity_switch_eval, cullen_dehnen_eval, balsara_eval, kernel_eval, sph_step_eval
+   public :: hydro_eval, hydro_lorentz_eval, viscosity_switch_eval, cullen_dehnen_eval, balsara_eval
+   public :: kernel_eval, sph_step_eval
    public :: tree_order_eval
 
 contains
@@ -116,6 +117,23 @@ contains
       real(c_double), intent(out) :: acc_pressure(3, n), acc_visc(3, n), dudt(n), vsig(n)
       real(c_double), intent(out) :: acc_gravity_gradh(3, n)
       integer(c_int), intent(out) :: ierr
+      real(c_double), allocatable :: lorentz(:)
+      allocate (lorentz(n), source=1.0_c_double)
+      call hydro_lorentz_eval(n, pos, vel, mass, h, rho, u, omega, alpha, balsara, zeta, gamma, lorentz, &
+                              active, acc_pressure, acc_visc, acc_gravity_gradh, dudt, vsig, ierr)
+   end subroutine hydro_eval
+
+   !> hydro_eval with the Lorentz factor Gamma of each particle (rho: the density of the
+   !! SPH sums, D = Gamma rho; pressure from u/Gamma, sound speed from u)
+   subroutine hydro_lorentz_eval(n, pos, vel, mass, h, rho, u, omega, alpha, balsara, zeta, gamma, &
+                                 lorentz, active, acc_pressure, acc_visc, acc_gravity_gradh, dudt, vsig, ierr)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: pos(3, n), vel(3, n), mass(n), h(n), rho(n), u(n)
+      real(c_double), intent(in) :: omega(n), alpha(n), balsara(n), zeta(n), gamma, lorentz(n)
+      integer(c_int), intent(in) :: active(n)
+      real(c_double), intent(out) :: acc_pressure(3, n), acc_visc(3, n), dudt(n), vsig(n)
+      real(c_double), intent(out) :: acc_gravity_gradh(3, n)
+      integer(c_int), intent(out) :: ierr
       type(tree_t) :: t
       integer :: e
       acc_pressure = 0.0_c_double
@@ -129,9 +147,9 @@ contains
          return
       end if
       call hydro_forces(t, n, vel, rho, u, omega, alpha, balsara, active /= 0, gamma, &
-                        acc_pressure, acc_visc, dudt, vsig, e, zeta, acc_gravity_gradh)
+                        acc_pressure, acc_visc, dudt, vsig, e, zeta, acc_gravity_gradh, lorentz)
       ierr = e
-   end subroutine hydro_eval
+   end subroutine hydro_lorentz_eval
 
    !> d alpha/dt of the viscosity switch (all particles)
    subroutine viscosity_switch_eval(n, h, u, divv, alpha, gamma, alpha_min, alpha_max, ell, &

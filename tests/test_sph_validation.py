@@ -26,10 +26,8 @@ def passive_openmp_wait():
         yield
 
 
-@pytest.fixture(scope="module")
-def sedov_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("sedov")
-    ic = tp.sedov_ic(n_side=SEDOV_N_SIDE, geometry="sphere")
+def run_sedov(d, n_side):
+    ic = tp.sedov_ic(n_side=n_side, geometry="sphere")
     snapshot.write_snapshot(d / "ic.h5", {}, val.gas_fields(ic))
     nml = val.write_namelist(d / "run.nml", {
         "run": {"scene": "gas", "output_dir": str(d / "out"), "t_end": SEDOV_T, "t_unit": "M",
@@ -38,40 +36,44 @@ def sedov_run(tmp_path_factory):
         "particles": {"ic_file": str(d / "ic.h5")},
         "numerics": {"self_gravity": False}})
     val.run_scene(nml)
-    return ic, d / "out"
-
-
-#: 4 n_side^3 FCC sites in the cube, ~2.1e3 in the ball; h ~ 0.07, so at t = 0.03
-#: (R_s = 0.283) the shock is only ~4 h from the centre and ~3 h from the free edge
-SEDOV_N_SIDE = 10
-SEDOV_T = 0.03
-
-
-def test_sedov_small_shock_radius_and_energy(sedov_run):
-    ic, out = sedov_run
-    header, f = snapshot.read_snapshot(val.snapshots(out)[-1])
+    header, f = snapshot.read_snapshot(val.snapshots(d / "out")[-1])
     t = float(header["Time"])
     assert t == pytest.approx(SEDOV_T)
     r = np.linalg.norm(f["Coordinates"], axis=1)
     spacing = ic["mass"][0] ** (1 / 3)
     shock = val.sedov_shock_radius_sph(r, f["Density"], 1.0, 0.5, 0.25 * spacing)
-    r_exact = float(tp.sedov_shock_radius(t))
-    # the benchmark target is 3 % (met at N = 8.6e3 and 2.9e4, not at 6.9e4); with ~2e3
-    # particles (h ~ 0.07 = R_s/4) the jump is smeared over half the shock radius: 11 %
-    # measured, 15 % asked
-    assert abs(shock["r_half"] / r_exact - 1) < SEDOV_SHOCK_BOUND
-    # hydro without gravity conserves kinetic + thermal energy (E = 1 deposited; 5e-4
-    # measured)
-    e = val.read_evolution(out)
-    total = e["e_kin"] + e["e_therm"]
-    assert np.abs(total - total[0]).max() < 5e-3 * total[0]
-    # the blast has turned a sizeable part of E into kinetic energy (similarity solution:
-    # 0.283 E; this engine gives 0.35-0.38 E at every resolution, see
-    # docs/results/sph_validation.md, so only the lower side is checked)
-    assert e["e_kin"][-1] > 0.2 * total[0]
+    return dict(out=d / "out", shock_error=shock["r_half"] / float(tp.sedov_shock_radius(t)) - 1)
 
 
-SEDOV_SHOCK_BOUND = 0.15
+@pytest.fixture(scope="module")
+def sedov_runs(tmp_path_factory):
+    return {n: run_sedov(tmp_path_factory.mktemp(f"sedov{n}"), n) for n in SEDOV_N_SIDES}
+
+
+#: 4 n_side^3 FCC sites in the cube, ~2.1e3 / ~5.8e3 in the ball; h ~ 0.07 / 0.05, so at
+#: t = 0.03 (R_s = 0.283) the shock is only 4-6 h from the centre and 3-4 h from the edge
+SEDOV_N_SIDES = (10, 14)
+SEDOV_T = 0.03
+
+
+def test_sedov_small_converges_with_energy_conserved(sedov_runs):
+    coarse, fine = (sedov_runs[n] for n in SEDOV_N_SIDES)
+    # the benchmark target is 3 % (met at N = 6.9e4, docs/results/sph_validation.md);
+    # at these resolutions the jump is smeared over a large part of R_s (Cullen & Dehnen
+    # switch: +15.1 % and +7.0 % measured), so the test asks for convergence: the error
+    # falls by at least 1.5x from n_side 10 to 14 (2.2x measured, ~h^2), below 10 % at 14
+    assert abs(fine["shock_error"]) < abs(coarse["shock_error"]) / 1.5
+    assert abs(fine["shock_error"]) < 0.10
+    # (the density L1 is not yet monotone at these resolutions, 0.40 then 0.46 measured;
+    # it falls from n_side 16 on, benchmarks/sedov.py records it)
+    for run in (coarse, fine):
+        # hydro without gravity conserves kinetic + thermal energy (E = 1 deposited)
+        e = val.read_evolution(run["out"])
+        total = e["e_kin"] + e["e_therm"]
+        assert np.abs(total - total[0]).max() < 5e-3 * total[0]
+        # the blast has turned a sizeable part of E into kinetic energy (similarity
+        # solution: 0.283 E; 0.31-0.33 E in the benchmark), so only the lower side is checked
+        assert e["e_kin"][-1] > 0.2 * total[0]
 
 
 @pytest.fixture(scope="module")

@@ -8,12 +8,13 @@ module bind_sph
    use omp_lib, only: omp_get_wtime
    use density, only: density_solve
    use gravity, only: gravity_tree, gravity_direct
-   use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor
+   use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, cullen_dehnen_alpha
    use kernel, only: kernel_w, kernel_dwdr, kernel_dwdh, soft_phi, soft_dphidr, soft_dphidh
    implicit none
    private
    public :: sph_density, tree_neighbour_lists, gravity_tree_eval, gravity_direct_eval
-   public :: hydro_eval, viscosity_switch_eval, balsara_eval, kernel_eval, sph_step_eval
+   public :: hydro_eval, hydro_lorentz_eval, viscosity_switch_eval, cullen_dehnen_eval, balsara_eval
+   public :: kernel_eval, sph_step_eval
    public :: tree_order_eval
 
 contains
@@ -116,6 +117,23 @@ contains
       real(c_double), intent(out) :: acc_pressure(3, n), acc_visc(3, n), dudt(n), vsig(n)
       real(c_double), intent(out) :: acc_gravity_gradh(3, n)
       integer(c_int), intent(out) :: ierr
+      real(c_double), allocatable :: lorentz(:)
+      allocate (lorentz(n), source=1.0_c_double)
+      call hydro_lorentz_eval(n, pos, vel, mass, h, rho, u, omega, alpha, balsara, zeta, gamma, lorentz, &
+                              active, acc_pressure, acc_visc, acc_gravity_gradh, dudt, vsig, ierr)
+   end subroutine hydro_eval
+
+   !> hydro_eval with the Lorentz factor Gamma of each particle (rho: the density of the
+   !! SPH sums, D = Gamma rho; pressure from u/Gamma, sound speed from u)
+   subroutine hydro_lorentz_eval(n, pos, vel, mass, h, rho, u, omega, alpha, balsara, zeta, gamma, &
+                                 lorentz, active, acc_pressure, acc_visc, acc_gravity_gradh, dudt, vsig, ierr)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: pos(3, n), vel(3, n), mass(n), h(n), rho(n), u(n)
+      real(c_double), intent(in) :: omega(n), alpha(n), balsara(n), zeta(n), gamma, lorentz(n)
+      integer(c_int), intent(in) :: active(n)
+      real(c_double), intent(out) :: acc_pressure(3, n), acc_visc(3, n), dudt(n), vsig(n)
+      real(c_double), intent(out) :: acc_gravity_gradh(3, n)
+      integer(c_int), intent(out) :: ierr
       type(tree_t) :: t
       integer :: e
       acc_pressure = 0.0_c_double
@@ -129,9 +147,9 @@ contains
          return
       end if
       call hydro_forces(t, n, vel, rho, u, omega, alpha, balsara, active /= 0, gamma, &
-                        acc_pressure, acc_visc, dudt, vsig, e, zeta, acc_gravity_gradh)
+                        acc_pressure, acc_visc, dudt, vsig, e, zeta, acc_gravity_gradh, lorentz)
       ierr = e
-   end subroutine hydro_eval
+   end subroutine hydro_lorentz_eval
 
    !> d alpha/dt of the viscosity switch (all particles)
    subroutine viscosity_switch_eval(n, h, u, divv, alpha, gamma, alpha_min, alpha_max, ell, &
@@ -146,6 +164,16 @@ contains
       call viscosity_switch_rate(n, h, u, divv, alpha, gamma, alpha_min, alpha_max, ell, act, &
                                  dalphadt)
    end subroutine viscosity_switch_eval
+
+   !> alpha after one step of length dt(i) of the Cullen & Dehnen switch (all particles)
+   subroutine cullen_dehnen_eval(n, alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, alpha_min, &
+                                 alpha_max, sigma, alpha)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: alpha_old(n), dt(n), h(n), u(n), divv(n), curlv(n), ddivv_dt(n)
+      real(c_double), intent(in) :: gamma, alpha_min, alpha_max, sigma
+      real(c_double), intent(out) :: alpha(n)
+      alpha = cullen_dehnen_alpha(alpha_old, dt, h, u, divv, curlv, ddivv_dt, gamma, alpha_min, alpha_max, sigma)
+   end subroutine cullen_dehnen_eval
 
    !> Balsara limiter factor
    subroutine balsara_eval(n, h, u, divv, curlv, gamma, f)

@@ -36,13 +36,53 @@ def time_to_pericentre(coords, spin, beta):
     return times[np.argmin(traj.r)]
 
 
+EVALUATION_COST_CODE = """
+import json, sys, time
+import numpy as np
+from pytdek._tdek import bind_spacetime as bs
+modes, n, repeats = json.loads(sys.argv[1])
+ids = {"newtonian": 1, "BL": 2, "KS": 3}
+rng = np.random.default_rng(1)
+x = rng.normal(size=(3, n))
+x = np.asfortranarray(x * 50.0 / np.linalg.norm(x, axis=0))
+v = np.asfortranarray(rng.normal(scale=0.05, size=(3, n)))
+force = np.asfortranarray(rng.normal(scale=1e-4, size=(4, n)))
+cost = {}
+for coords, spin in modes:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        bs.acceleration_at(ids[coords], spin, x, v, force)
+        best = min(best, time.perf_counter() - t0)
+    cost[coords] = 1e9 * best / n
+print(json.dumps(cost))
+"""
+
+
+def evaluation_cost_ns(modes, n=200_000, repeats=5) -> dict:
+    """ns per call of the engine's acceleration (eq. 3.16 or Newtonian) through f2py on one
+    thread (a separate process, OMP_NUM_THREADS=1), at random states around r = 50 M:
+    the cost of one metric evaluation. Best of `repeats`."""
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", EVALUATION_COST_CODE, json.dumps([modes, n, repeats])],
+                         env=env, check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100000)
     ap.add_argument("--steps", type=int, default=12, help="global steps measured per run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="an extra &numerics key for every run, e.g. kick_tolerance=1e-10")
     args = ap.parse_args()
+    numerics = " ".join(["global_timestep = .true."] + [kv.replace("=", " = ", 1) for kv in args.set])
     modes = [("newtonian", 0.0), ("BL", 0.9), ("KS", 0.9)]
     beta = 1.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -61,30 +101,45 @@ def main():
                     window = factor * 2.0 * args.steps  # M; the placed star's Courant step is ~2 M
                     out = tmp / f"{coords}_{rep}_{factor}"
                     text = tde_namelist(out, star_file, coords, spin, beta, -(t_peri - window), t_unit="M",
-                                        dt_output=1.0e9, extra="&numerics global_timestep = .true. /\n")
+                                        dt_output=1.0e9, extra=f"&numerics {numerics} /\n")
                     run(text, tmp / f"w_{coords}_{rep}_{factor}")
                     runs.append(timing(out))
-                d = {key: runs[1][key] - runs[0][key] for key in ("total", "metric", "particle_updates", "steps")}
+                d = {key: runs[1][key] - runs[0][key]
+                     for key in ("total", "metric", "particle_updates", "steps", "metric_evaluations")}
+                threads = runs[1]["threads"]
                 results[coords].append(d)
                 print(f"rep {rep} {coords:9s}: {d['particle_updates']:9d} updates in {d['steps']} steps: "
                       f"{1e6 * d['total'] / d['particle_updates']:.2f} us/update, metric+kick "
                       f"{1e6 * d['metric'] / d['particle_updates']:.3f} us", flush=True)
+    eval_ns = evaluation_cost_ns([(c, s) for c, s in modes])
     rows = []
-    base = None
+    base = base_metric = None
     for coords, _ in modes:
         us = np.median([1e6 * t["total"] / t["particle_updates"] for t in results[coords]])
         metric = np.median([1e6 * t["metric"] / t["particle_updates"] for t in results[coords]])
+        evals = np.median([t["metric_evaluations"] / t["particle_updates"] for t in results[coords]])
         steps = {t["steps"] for t in results[coords]}
-        base = us if base is None else base
-        rows.append([coords, f"{us:.2f}", f"{metric:.3f}", f"{us / base:.3f}", ",".join(map(str, sorted(steps)))])
-    table = markdown_table(["mode", "us per update", "of which metric+kick", "ratio to Newtonian", "steps"], rows)
+        # the engine's kick loop runs on `threads` threads: wall per update = evals x ns / threads
+        eval_us = evals * eval_ns[coords] * 1e-3 / threads
+        if base is None:
+            base, base_metric, base_eval_us = us, metric, eval_us
+        extra_eval_us = eval_us - base_eval_us
+        rows.append([coords, f"{us:.2f}", f"{us / base:.3f}", f"{metric:.3f}", f"{metric - base_metric:+.3f}",
+                     f"{100 * (metric - base_metric) / base:+.2f} %", f"{evals:.2f}", f"{eval_ns[coords]:.0f}",
+                     f"{100 * extra_eval_us / base:+.2f} %", ",".join(map(str, sorted(steps)))])
+    table = markdown_table(["mode", "us per update", "ratio to Newtonian (whole step)",
+                            "us in the kick loop (metric)", "kick loop minus Newtonian's, us",
+                            "same, of a Newtonian update", "acceleration evaluations per update",
+                            "ns per evaluation (1 thread)", "evaluations x ns / threads, of a Newtonian update",
+                            "steps"], rows)
     print(table)
     if args.out:
         Path(args.out).write_text(
             f"# Cost of relativity\n\nN = {args.n}, {args.steps} global steps, median of {args.repeats} "
             f"interleaved repeats, OMP threads as set by OMP_NUM_THREADS.\n\n"
             f"Command: `./tdek python benchmarks/relativity_overhead.py --n {args.n} --steps {args.steps} "
-            f"--repeats {args.repeats} --out {args.out}`\n\n{table}\n")
+            f"--repeats {args.repeats}{''.join(' --set ' + kv for kv in args.set)} --out {args.out}`\n\n"
+            f"{table}\n")
 
 
 if __name__ == "__main__":

@@ -538,8 +538,8 @@ contains
       character(len=*), parameter :: f_str = '(2x,a,t28,"= ''",a,"''",1x,a)'
       character(len=*), parameter :: f_int = '(2x,a,t28,"= ",i0,1x,a)'
       character(len=*), parameter :: f_log = '(2x,a,t28,"= ",l1,1x,a)'
-      character(len=32) :: tu
-      tu = trim(p%t_unit)//' (= '//trim(fmt(p%t_unit_code))//' GM/c^3)'
+      character(len=64) :: tu
+      tu = trim(p%t_unit)//' (1 '//trim(p%t_unit)//' = '//trim(fmt(p%t_unit_code))//' GM/c^3)'
       write (unit, '(a)') '&run'
       write (unit, f_str) 'scene', trim(p%scene), ''
       write (unit, f_str) 'output_dir', trim(p%output_dir), ''

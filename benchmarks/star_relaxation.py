@@ -103,6 +103,11 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
         res.update(eq_wall=walls.get("equilibrium", val.read_timing(eq_out)["total"]),
                    eq_t=np.array(t), eq_rho_c=rho_c,
                    central_drift=float(np.abs(rho_c / rho_c[0] - 1).max()),
+                   # secular part: least-squares line through rho_c(t)/rho_c(0) - 1, its change
+                   # over the run; and the scatter about that line (the oscillation)
+                   central_trend=float(np.polyfit(t, rho_c / rho_c[0] - 1, 1)[0] * (t[-1] - t[0])),
+                   central_scatter=float(np.std(rho_c / rho_c[0] - 1
+                                                - np.polyval(np.polyfit(t, rho_c / rho_c[0] - 1, 1), t))),
                    central_final=float(rho_c[-1] / rho_c[0] - 1),
                    energy=val.star_energy_drift(eq_out),
                    mass_inside_min=float(min(inside)), mass_inside_final=float(inside[-1]),
@@ -145,7 +150,7 @@ def verdict(ok: bool) -> str:
 
 
 def main():
-    global EKIN_STOP
+    global EKIN_STOP, DAMPING
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[10_000])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -154,6 +159,8 @@ def main():
                     help="relax these N only (no 20 t_dyn run)")
     ap.add_argument("--out", type=Path, default=_record.ROOT / "out" / "bench" / "star")
     ap.add_argument("--reuse", action="store_true", help="analyse existing runs")
+    ap.add_argument("--damping", type=float, default=None,
+                    help=f"relaxation damping per t_dyn (default {DAMPING:g}, the engine's)")
     ap.add_argument("--ekin-stop", type=float, default=None,
                     help=f"relaxation stop on E_kin/abs(E_grav) (default {EKIN_STOP:g}, the engine's)")
     ap.add_argument("--isentropic", action="store_true",
@@ -161,6 +168,8 @@ def main():
                          "the SPH density, relax 3 t_dyn more, then the equilibrium run")
     args = ap.parse_args()
     numerics = {k: float(v) for k, v in (s.split("=", 1) for s in args.set)}
+    if args.damping is not None:
+        DAMPING = args.damping
     if args.ekin_stop is not None:
         EKIN_STOP = args.ekin_stop
 
@@ -186,15 +195,19 @@ def main():
     eq_rows = []
     for r in results:
         if "energy" not in r:
-            eq_rows.append((r["n"], "not run", "", "", "", ""))
+            eq_rows.append((r["n"], "not run", "", "", "", "", ""))
             continue
         eq_rows.append((r["n"], f"{r['eq_tdyn']:.1f}",
                         f"{100 * r['central_drift']:.2f} (final {100 * r['central_final']:+.2f}) ({verdict(r['central_drift'] < TARGETS['central_drift'])})",
+                        f"{100 * r['central_trend']:+.2f} ({verdict(abs(r['central_trend']) < TARGETS['central_drift'])}), "
+                        f"scatter {100 * r['central_scatter']:.2f}",
                         f"{100 * r['energy']['max']:.3f} (final {100 * r['energy']['final']:+.3f}) ({verdict(r['energy']['max'] < TARGETS['energy_drift'])})",
                         f"{100 * r['mass_inside_min']:.3f} (final {100 * r['mass_inside_final']:.3f}) ({verdict(r['mass_inside_min'] >= TARGETS['mass_inside'])})",
                         f"{r['eq_wall']:.0f}"))
     eq_table = _record.md_table(
-        ["N", "t_dyn run", "max central density drift % (< 2)", "max total energy drift % (< 0.5)",
+        ["N", "t_dyn run", "max central density excursion % (< 2)",
+         "central density trend over the run % (< 2), and rms scatter about it %",
+         "max total energy drift % (< 0.5)",
          "min mass inside 1.1 R* % (≥ 99.9)", "wall s"], eq_rows)
     section = "star_isentropic" if args.isentropic else "star"
     png = _record.RESULTS / f"{section}_profile.png"
@@ -225,7 +238,10 @@ compared with the mean Lane–Emden density at the same radii (LE falls by ≈ 3
 r = 0 to 0.1 R*) and with rho_c itself. L1 = Σ m_i abs(rho_i/rho_LE(r_i) − 1) / Σ m_i over
 r < 0.9 R* (SPH density), and the same for the shell-counted density (20 shells).
 E_grav is the engine's tree energy (evolution.csv), also ½ Σ m φ from the snapshot.
-The drift figures are maxima over the snapshots (every t_dyn) against the first.
+The excursion and energy-drift figures are maxima over the snapshots (every t_dyn)
+against the first; the trend is the change over the run of the least-squares line through
+rho_c(t)/rho_c(0) − 1 (the secular part), the scatter the rms about that line (the
+oscillation of the core).
 
 Relaxed star:
 

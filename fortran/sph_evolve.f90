@@ -277,7 +277,7 @@ contains
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
       integer, intent(out) :: n_eval   !< acceleration (metric) evaluations of the kick
-      real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new
+      real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new, dln_lorentz
       integer :: wanted
       logical :: converged
 
@@ -308,8 +308,10 @@ contains
       parts%lorentz(k) = lorentz_new
       if (cfg%relativistic) then
          parts%dudt(k) = parts%dudt(k)*lorentz_new
-         parts%u(k) = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)*(lorentz_old/lorentz_new)**(cfg%gamma - 1.0_dp)
-         parts%dlnlorentz_dt(k) = log(lorentz_new/lorentz_old)/dt
+         ! u (Gamma_old/Gamma_new)^(gamma - 1) with the one logarithm that dln Gamma/dt needs
+         dln_lorentz = log(lorentz_new/lorentz_old)
+         parts%u(k) = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)*exp(-(cfg%gamma - 1.0_dp)*dln_lorentz)
+         parts%dlnlorentz_dt(k) = dln_lorentz/dt
       else
          parts%u(k) = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)
       end if

@@ -46,9 +46,11 @@ def timing(out: Path) -> dict:
 
 
 def tde_namelist(out, star_file, coords, spin, beta, t_end, t_unit="day", dt_output=0.25, n=None,
-                 extra="", r0_rt=5.0, theta_a=90.0, theta0=90.0, star_mass=1.0, star_radius=1.0):
+                 extra="", r0_rt=5.0, theta_a=90.0, theta0=90.0, star_mass=1.0, star_radius=1.0,
+                 rows_per_output=1):
     return (f"&run scene = 'tde' output_dir = '{out}' t_end = {t_end} t_unit = '{t_unit}'\n"
-            f"     dt_output = {dt_output} dt_checkpoint = 100.0 overwrite = .true. /\n"
+            f"     dt_output = {dt_output} dt_checkpoint = 100.0 overwrite = .true. "
+            f"rows_per_output = {rows_per_output} /\n"
             f"&blackhole mass_msun = 1.0e6 spin = {spin} coords = '{coords}' /\n"
             f"&star mass_msun = {star_mass} radius_rsun = {star_radius} ic_file = '{star_file}' /\n"
             f"&orbit beta = {beta} r0_rt = {r0_rt} theta_a_deg = {theta_a} theta0_deg = {theta0} /\n"

@@ -37,7 +37,7 @@ def plot(results: dict, path: Path, n: int) -> None:
     for beta, tr in results.items():
         c = COLOURS[beta]
         fine = tr["geodesic_fine"]
-        ax.plot(tr["cm"][:, 0], tr["cm"][:, 1], "-", color=c, lw=2.2, label=f"β = {beta:g}: centre of mass")
+        ax.plot(tr["cm"][:, 0], tr["cm"][:, 1], "-", color=c, lw=2.4, alpha=0.8, label=f"β = {beta:g}: centre of mass")
         ax.plot(fine[:, 0], fine[:, 1], "k--", lw=1.0,
                 label="geodesic of the initial CM" if beta == BETAS[0] else None)
         ax.plot(tr["core"][:, 0], tr["core"][:, 1], ":", color="C3", lw=1.6,
@@ -70,7 +70,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10000)
     ap.add_argument("--t-end", type=float, default=0.3, help="days after pericentre")
-    ap.add_argument("--dt-output", type=float, default=0.005, help="days between evolution.csv rows")
+    ap.add_argument("--dt-output", type=float, default=0.05, help="days between snapshots")
+    ap.add_argument("--rows-per-output", type=int, default=500,
+                    help="evolution.csv rows per snapshot interval (run.rows_per_output)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--figure", default=None)
     args = ap.parse_args()
@@ -79,7 +81,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         for beta in BETAS:
             out = Path(tmp) / f"beta{beta:g}"
-            wall, _ = run(tde_namelist(out, star_file, "KS", 0.0, beta, args.t_end, dt_output=args.dt_output),
+            wall, _ = run(tde_namelist(out, star_file, "KS", 0.0, beta, args.t_end, dt_output=args.dt_output,
+                                       rows_per_output=args.rows_per_output),
                           Path(tmp) / f"w{beta:g}")
             tr = analysis.trajectories(out)
             results[beta] = tr
@@ -100,8 +103,9 @@ def main():
         Path(args.out).write_text(
             f"# Centre of mass against the geodesic (Sec. 4.1.1, Fig. 3 left)\n\n"
             f"N = {args.n}, KS, a* = 0, 1e6 Msun, solar-type star from r0 = 5 r_t to {args.t_end:g} d after "
-            f"pericentre, evolution.csv rows every {args.dt_output:g} d.\n\n"
+            f"pericentre, evolution.csv rows every {args.dt_output / args.rows_per_output:g} d.\n\n"
             f"Command: `./tdek python benchmarks/fig3_trajectories.py --n {args.n} --t-end {args.t_end:g} "
+            f"--dt-output {args.dt_output:g} --rows-per-output {args.rows_per_output} "
             f"--out {args.out}" + (f" --figure {args.figure}" if args.figure else "") + "`\n\n"
             f"{table}\n\nFigure: `docs/results/figures/fig3_trajectories.png`.\n")
 

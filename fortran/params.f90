@@ -17,6 +17,9 @@ module params
    !! over ten radial periods with 0.005; SPH steps are mostly set by Courant and force limits
    real(dp), parameter :: eta_orbit_geodesic = 0.005_dp
    real(dp), parameter :: eta_orbit_sph = 0.02_dp
+   !> the most evolution.csv rows per output interval (run.rows_per_output)
+   integer, parameter :: max_rows_per_output = 10000
+   character(len=*), parameter :: max_rows_per_output_text = '10000'
 
    character(len=*), parameter, public :: scene_names(4) = [character(len=8) :: 'tde', 'relax', 'geodesic', 'gas']
    character(len=*), parameter :: t_unit_names(5) = [character(len=3) :: 'M', 's', 'hr', 'day', 'yr']
@@ -31,6 +34,8 @@ module params
       character(len=name_len) :: t_unit = 'day'
       real(dp) :: dt_output = 0.25_dp
       real(dp) :: dt_checkpoint = 1.0_dp
+      !> evolution.csv rows (synchronisation points) per output interval (SPH scenes)
+      integer :: rows_per_output = 1
       logical :: restart = .false.
       logical :: overwrite = .false.
       ! &blackhole
@@ -241,20 +246,22 @@ contains
       character(len=path_len) :: output_dir
       real(dp) :: t_end, dt_output, dt_checkpoint
       logical :: restart, overwrite
-      integer :: ios
+      integer :: ios, rows_per_output
       character(len=msg_len) :: iomsg
-      namelist /run/ scene, output_dir, t_end, t_unit, dt_output, dt_checkpoint, restart, overwrite
+      namelist /run/ scene, output_dir, t_end, t_unit, dt_output, dt_checkpoint, restart, overwrite, rows_per_output
       scene = p%scene; output_dir = p%output_dir; t_end = p%t_end; t_unit = p%t_unit
       dt_output = p%dt_output; dt_checkpoint = p%dt_checkpoint; restart = p%restart; overwrite = p%overwrite
+      rows_per_output = p%rows_per_output
       rewind (unit)
       read (unit, nml=run, iostat=ios, iomsg=iomsg)
       if (ios /= 0) then
          call read_failed('run', ios, iomsg, 'scene, output_dir, t_end, t_unit, dt_output, '// &
-                          'dt_checkpoint, restart, overwrite', ierr, msg)
+                          'dt_checkpoint, restart, overwrite, rows_per_output', ierr, msg)
          if (ierr /= 0) return
       end if
       p%scene = scene; p%output_dir = output_dir; p%t_end = t_end; p%t_unit = t_unit
       p%dt_output = dt_output; p%dt_checkpoint = dt_checkpoint; p%restart = restart; p%overwrite = overwrite
+      p%rows_per_output = rows_per_output
    end subroutine read_run
 
    subroutine read_blackhole(unit, p, ierr, msg)
@@ -415,6 +422,11 @@ contains
          call return_error('run.dt_checkpoint = '//fmt(p%dt_checkpoint)//': must be > 0')
       if (p%restart .and. p%overwrite) &
          call return_error('run.restart and run.overwrite: at most one of them may be .true.')
+      if (p%rows_per_output < 1 .or. p%rows_per_output > max_rows_per_output) then
+         write (num, '(i0)') p%rows_per_output
+         call return_error('run.rows_per_output = '//trim(num)//': must satisfy 1 <= rows_per_output <= '// &
+                           max_rows_per_output_text)
+      end if
 
       if (.not. (p%bh_mass_msun > 0.0_dp)) &
          call return_error('blackhole.mass_msun = '//fmt(p%bh_mass_msun)//': must be > 0')
@@ -547,6 +559,7 @@ contains
       write (unit, f_str) 't_unit', trim(p%t_unit), ''
       write (unit, f_real) 'dt_output', p%dt_output, trim(p%t_unit)
       write (unit, f_real) 'dt_checkpoint', p%dt_checkpoint, trim(p%t_unit)
+      write (unit, f_int) 'rows_per_output', p%rows_per_output, 'evolution.csv rows per output interval'
       write (unit, f_log) 'restart', p%restart, ''
       write (unit, f_log) 'overwrite', p%overwrite, ''
       write (unit, '(a)') '&blackhole'

@@ -278,12 +278,15 @@ contains
       type(tree_t) :: t
       integer(i8), allocatable :: core_ids(:)
       real(dp) :: t_end, dt_output, dt_checkpoint, t_next_output, t_next_checkpoint, dt_sync, t_sync, ratio
-      integer :: k_next
+      real(dp) :: dt_row, t_next_row
+      integer :: k_next, j_next
       integer :: evo_unit, n_removed, k, status, signal_now
       logical :: stop_now
 
       msg = ''
       dt_output = p%dt_output*scene%t_unit_code
+      ! synchronisation points (an evolution.csv row each) every dt_output / rows_per_output
+      dt_row = dt_output/real(p%rows_per_output, dp)
       dt_checkpoint = p%dt_checkpoint*scene%t_unit_code
       t_end = scene%t_offset + p%t_end*scene%t_unit_code
       if (.not. (t_end > 0.0_dp)) then
@@ -310,7 +313,7 @@ contains
             end do
             call accretion_collect(parts, record, 0.0_dp, n_removed)
          end if
-         call sph_initialise(scene%cfg, parts, t, timer, min(dt_output, t_end), ierr, msg)
+         call sph_initialise(scene%cfg, parts, t, timer, min(dt_row, t_end), ierr, msg)
          if (ierr /= 0) return
          call evolution_open(trim(p%output_dir)//'/evolution.csv', evo_unit, .false., ierr)
          call evolution_row(evo_unit, 0.0_dp, parts, record%mass_total, core_ids, 0_i8)
@@ -322,12 +325,16 @@ contains
       ! restarted run meets the same synchronisation times bit for bit
       k_next = floor((state%time - scene%t_offset)/dt_output + 1.0e-6_dp) + 1
       t_next_output = scene%t_offset + real(k_next, dp)*dt_output
+      ! row j at t_offset + j dt_row, the same exact times after a restart; every
+      ! rows_per_output-th row is an output (the same expression as t_next_output)
+      j_next = floor((state%time - scene%t_offset)/dt_row + 1.0e-6_dp) + 1
+      t_next_row = next_row_time(j_next)
       if (abs(t_end - (scene%t_offset + nint((t_end - scene%t_offset)/dt_output)*dt_output)) < 1.0e-9_dp*dt_output) &
          t_end = scene%t_offset + real(nint((t_end - scene%t_offset)/dt_output), dp)*dt_output
       t_next_checkpoint = state%time + dt_checkpoint
 
       do while (state%time < t_end*(1.0_dp - 1.0e-14_dp))
-         t_sync = min(t_next_output, t_end)
+         t_sync = min(t_next_row, t_next_output, t_end)
          dt_sync = t_sync - state%time
          call sph_advance_interval(scene%cfg, parts, t, timer, dt_sync, ierr, msg)
          state%time = t_sync
@@ -341,6 +348,10 @@ contains
          call timer_start(timer, part_io)
          if (scene%cfg%has_bh) call accretion_collect(parts, record, state%time, n_removed)
          call evolution_row(evo_unit, state%time, parts, record%mass_total, core_ids, timer%steps)
+         if (state%time >= t_next_row*(1.0_dp - 1.0e-12_dp)) then
+            j_next = j_next + 1
+            t_next_row = next_row_time(j_next)
+         end if
          if (state%time >= t_next_output*(1.0_dp - 1.0e-12_dp) .or. state%time >= t_end*(1.0_dp - 1.0e-14_dp)) then
             call write_output(state%next_output)
             if (ierr /= 0) return
@@ -395,6 +406,16 @@ contains
          trim(p%output_dir)
 
    contains
+
+      !> time of row j: an output time exactly where j is a multiple of rows_per_output
+      real(dp) function next_row_time(j) result(time)
+         integer, intent(in) :: j
+         if (mod(j, p%rows_per_output) == 0) then
+            time = scene%t_offset + real(j/p%rows_per_output, dp)*dt_output
+         else
+            time = scene%t_offset + real(j, dp)*dt_row
+         end if
+      end function next_row_time
 
       subroutine write_output(index)
          integer, intent(in) :: index

@@ -114,3 +114,29 @@ def test_individual_and_global_timesteps_agree(relaxed, tmp_path):
     assert np.abs(ei["e_kin"] - eg["e_kin"]).max() < 0.01 * scale
     assert np.abs(ei["e_grav"] - eg["e_grav"]).max() < 0.01 * scale
     assert np.abs(ti - tg).max() < 1e-3 * abs(tg[0])
+
+
+def test_rows_per_output_adds_rows_at_equal_spacing_and_restarts_exactly(relaxed, tmp_path):
+    """run.rows_per_output = 3: evolution.csv has a row every dt_output / 3, snapshots stay
+    at the outputs, and a restart from the mid-run checkpoint repeats the run bit for bit."""
+    full, part = tmp_path / "full", tmp_path / "part"
+    full.mkdir(), part.mkdir()
+    groups = relax_groups(full / "out", relaxed / "relaxed_star.h5", 2.0, 0.0)
+    groups["run"]["rows_per_output"] = 3
+    assert run_engine_nml(full, namelist(**groups)).returncode == 0
+    e = np.genfromtxt(full / "out" / "evolution.csv", delimiter=",", names=True)
+    assert len(e["t"]) == 1 + 3 * 2
+    assert np.allclose(np.diff(e["t"]), 1.0 / 3.0, rtol=1e-12)  # code time: t_dyn = 1
+    assert len(sorted((full / "out").glob("snap_[0-9]*.h5"))) == 3
+    groups = relax_groups(part / "out", relaxed / "relaxed_star.h5", 1.0, 0.0)
+    groups["run"]["rows_per_output"] = 3
+    assert run_engine_nml(part, namelist(**groups)).returncode == 0
+    groups["run"]["t_end"] *= 2
+    groups["run"]["restart"] = True
+    assert run_engine_nml(part, namelist(**groups)).returncode == 0
+    a = snapshot.read_snapshot(sorted((full / "out").glob("snap_[0-9]*.h5"))[-1])[1]
+    b = snapshot.read_snapshot(sorted((part / "out").glob("snap_[0-9]*.h5"))[-1])[1]
+    for key in ("Coordinates", "Velocities", "InternalEnergy"):
+        assert np.array_equal(a[key], b[key]), key
+    e2 = np.genfromtxt(part / "out" / "evolution.csv", delimiter=",", names=True)
+    assert np.array_equal(e["t"], e2["t"])

@@ -2,7 +2,7 @@
 (tree build, density + h, hydro forces, tree gravity) on a self-gravitating n = 1.5
 (gamma = 5/3) polytrope, on 1 and 2 OpenMP threads, and the memory per particle.
 
-    ./tdek python benchmarks/sph_kernels_throughput.py [--n 100000] [--reps 8]
+    ./tdek python benchmarks/sph_throughput.py [--n 100000] [--reps 8]
 
 Each thread count runs in its own process (OMP_NUM_THREADS is read at start-up). The
 evaluation is pytdek._tdek.bind_sph.sph_step_eval, the call sequence of the engine's

@@ -46,6 +46,18 @@ def groups(out, ic_file, t_end_tdyn, damping, ekin_stop, numerics):
     return g
 
 
+def equilibrium_groups(out, ic_file, t_end_tdyn, numerics):
+    """The relaxed star alone with the full energy equation (scene 'gas', what a tde run
+    evolves; scene 'relax' would keep the entropy fixed), in its own units: t_dyn = 1."""
+    g = {"run": {"scene": "gas", "output_dir": str(out), "t_end": t_end_tdyn, "t_unit": "M",
+                 "dt_output": 1.0, "dt_checkpoint": 100.0, "overwrite": True},
+         "star": {"gamma": GAMMA},
+         "particles": {"ic_file": str(ic_file)}}
+    if numerics:
+        g["numerics"] = numerics
+    return g
+
+
 def isentropic_copy(relaxed: Path, path: Path, prof: dict) -> Path:
     """The relaxed star with u reset to the polytrope's entropy at the SPH density,
     u = K rho^(gamma-1)/(gamma-1), K = P/rho^gamma of Lane–Emden."""
@@ -77,8 +89,8 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
                                        EKIN_STOP, numerics)))
     if not skip_equilibrium and not (reuse and (eq_out / "timing.json").exists()):
         walls["equilibrium"] = val.run_scene(val.write_namelist(
-            work / "equilibrium.nml", groups(eq_out, relax_out / "relaxed_star.h5",
-                                             EQUILIBRIUM_TDYN, 0.0, 0.0, numerics)))
+            work / "equilibrium.nml", equilibrium_groups(eq_out, relax_out / "relaxed_star.h5",
+                                                         EQUILIBRIUM_TDYN, numerics)))
     prof = star.polytrope_profile(GAMMA)
     _, relaxed = snapshot.read_snapshot(relax_out / "relaxed_star.h5")
     e_relax = val.read_evolution(relax_out)
@@ -231,7 +243,8 @@ def main():
 Set-up: `pytdek.star.polytrope_particles(N)` (stretched FCC lattice), scene `relax` with
 damping = {DAMPING} per t_dyn, ekin_stop = {EKIN_STOP:g} (not before 3 t_dyn), at most
 {RELAX_TDYN:g} t_dyn (as the star cache does), {numerics_text}; then the relaxed star
-for {EQUILIBRIUM_TDYN:g} t_dyn with damping = 0. Solar star: t_dyn = {val.SOLAR_TDYN_S:.1f} s;
+for {EQUILIBRIUM_TDYN:g} t_dyn without damping and with the full energy equation (scene `gas`,
+as a disruption run evolves it; scene `relax` would hold the entropy fixed). Solar star: t_dyn = {val.SOLAR_TDYN_S:.1f} s;
 all figures in G = M* = R* = 1. Lane–Emden n = 1.5: rho_c = {results[0]['prof']['rho_c']:.4f},
 E_grav = −6/7. Central density = mean SPH density of the particles inside 0.1 R*,
 compared with the mean Lane–Emden density at the same radii (LE falls by ≈ 3 % from

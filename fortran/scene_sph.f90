@@ -427,20 +427,26 @@ contains
 
    end subroutine sph_run
 
-   !> K = (gamma - 1) u / rho^(gamma - 1) of the placed star (mass-weighted median), from
-   !! the Lane-Emden u and rho that the set-up wrote; 0 (no constraint) when absent
+   !> K = (gamma - 1) u / rho^(gamma - 1) of the placed star (median over the particles),
+   !! from the Lane-Emden u and rho that the set-up wrote. Particles at or beyond the
+   !! surface carry u = 0 there and are left out (they used to switch the constraint off:
+   !! one such particle made the whole relaxation non-isentropic); 0 (no constraint) when
+   !! no particle has u > 0 and rho > 0
    function polytropic_constant(parts, gamma) result(k_poly)
       type(particles_t), intent(in) :: parts
       real(dp), intent(in) :: gamma
       real(dp) :: k_poly
       real(dp), allocatable :: values(:)
-      integer :: n
+      logical, allocatable :: usable(:)
+      integer :: n, n_usable
       n = parts%n
       k_poly = 0.0_dp
-      if (any(parts%rho(1:n) <= 0.0_dp) .or. any(parts%u(1:n) <= 0.0_dp)) return
-      values = (gamma - 1.0_dp)*parts%u(1:n)/parts%rho(1:n)**(gamma - 1.0_dp)
+      usable = parts%rho(1:n) > 0.0_dp .and. parts%u(1:n) > 0.0_dp
+      n_usable = count(usable)
+      if (n_usable == 0) return
+      values = pack((gamma - 1.0_dp)*parts%u(1:n)/max(parts%rho(1:n), tiny(1.0_dp))**(gamma - 1.0_dp), usable)
       call sort_real(values)
-      k_poly = values((n + 1)/2)
+      k_poly = values((n_usable + 1)/2)
    end function polytropic_constant
 
    subroutine sort_real(values)

@@ -57,6 +57,10 @@ def test_relax_writes_a_star_in_equilibrium(relaxed):
     assert abs(virial) < 0.03
     assert e["e_kin"][-1] / abs(e["e_grav"][-1]) < 1e-3
     assert np.isfinite(f["Density"]).all() and (f["Density"] > 0).all()
+    # relaxed at fixed entropy: one K = (gamma - 1) u / rho^(gamma - 1) for every particle,
+    # also for those placed at the surface with u = 0 (which once switched the constraint off)
+    k_poly = (2.0 / 3.0) * f["InternalEnergy"] / f["Density"] ** (2.0 / 3.0)
+    assert np.ptp(k_poly) < 1e-12 * k_poly.max()
 
 
 def test_isolated_star_conserves_energy_and_momentum(relaxed, tmp_path):
@@ -140,3 +144,20 @@ def test_rows_per_output_adds_rows_at_equal_spacing_and_restarts_exactly(relaxed
         assert np.array_equal(a[key], b[key]), key
     e2 = np.genfromtxt(part / "out" / "evolution.csv", delimiter=",", names=True)
     assert np.array_equal(e["t"], e2["t"])
+
+
+def test_relaxation_is_isentropic_with_a_surface_particle_at_u_zero(tmp_path):
+    """A placement whose outermost particle sits on the surface (Lane-Emden u = 0 there, as
+    the N = 1e4 set-up produces) must still be relaxed at one fixed entropy K."""
+    ic = star.polytrope_particles(N_STAR, gamma=5.0 / 3.0, seed=3)
+    fields = dict(star.snapshot_fields(ic))
+    r = np.linalg.norm(fields["Coordinates"], axis=1)
+    fields["InternalEnergy"] = fields["InternalEnergy"].copy()
+    fields["InternalEnergy"][np.argmax(r)] = 0.0
+    snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, fields)
+    groups = relax_groups(tmp_path / "out", tmp_path / "placed.h5", 0.5, 2.0)
+    result = run_engine_nml(tmp_path, namelist(**groups))
+    assert result.returncode == 0, result.stderr
+    _, f = snapshot.read_snapshot(tmp_path / "out" / "relaxed_star.h5")
+    k_poly = (2.0 / 3.0) * f["InternalEnergy"] / f["Density"] ** (2.0 / 3.0)
+    assert np.ptp(k_poly) < 1e-12 * k_poly.max()

@@ -76,7 +76,7 @@ contains
       integer, allocatable :: status(:)
       integer(i8), allocatable :: updates(:), evals(:)
       real(dp) :: t_end, dt_output, dt_checkpoint, dt_sync, r_acc, t_next_checkpoint
-      integer :: evo_unit, n_removed, k, order, io_status, signal_now
+      integer :: evo_unit, n_removed, k, order, signal_now
       character(len=32) :: idtext
 
       msg = ''
@@ -177,11 +177,7 @@ contains
          call timer_stop(timer, part_io)
          call progress_line(timer, state%time/t_end, state%time/p%t_unit_code, p%t_unit, 'geodesic', .false.)
          if (signal_now /= 0) then
-            write (msg, '(a,i0,a,es12.5,a)') 'stopped by signal ', signal_now, ' at t = ', state%time, &
-               ' M after writing a checkpoint; continue with run.restart = .true.'
-            ierr = 128 + signal_now
-            timer%seconds(part_total) = wall_now() - timer%wall_start
-            call timing_write_json(trim(p%output_dir)//'/timing.json', timer, io_status)
+            call timing_stop_on_signal(timer, p%output_dir, signal_now, state%time, ' M', ierr, msg)
             return
          end if
       end do

@@ -386,11 +386,7 @@ contains
                             trim(p%scene), .false.)
          if (stop_now) exit
          if (signal_now /= 0) then
-            write (msg, '(a,i0,a,es12.5,a)') 'stopped by signal ', signal_now, ' at t = ', state%time, &
-               ' after writing a checkpoint; continue with run.restart = .true.'
-            ierr = 128 + signal_now
-            timer%seconds(part_total) = wall_now() - timer%wall_start
-            call timing_write_json(trim(p%output_dir)//'/timing.json', timer, status)
+            call timing_stop_on_signal(timer, p%output_dir, signal_now, state%time, '', ierr, msg)
             return
          end if
       end do

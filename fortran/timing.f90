@@ -24,7 +24,7 @@ module timing
 
    real(dp), parameter :: progress_interval_s = 2.0_dp
 
-   public :: timer_start, timer_stop, timing_write_json, progress_line, wall_now
+   public :: timer_start, timer_stop, timing_write_json, progress_line, wall_now, timing_stop_on_signal
 
 contains
 
@@ -65,6 +65,23 @@ contains
       close (unit)
       call rename_file(trim(path)//'.tmp', path, ierr)
    end subroutine timing_write_json
+
+   !> a run stopped by a signal after its checkpoint: the total wall time and timing.json
+   !! in output_dir, the message for the user and the exit status 128 + signal
+   subroutine timing_stop_on_signal(timer, output_dir, signal, time, time_label, ierr, msg)
+      type(timing_t), intent(inout) :: timer
+      character(len=*), intent(in) :: output_dir, time_label
+      integer, intent(in) :: signal
+      real(dp), intent(in) :: time
+      integer, intent(out) :: ierr
+      character(len=*), intent(out) :: msg
+      integer :: io_status
+      write (msg, '(a,i0,a,es12.5,a)') 'stopped by signal ', signal, ' at t = ', time, &
+         trim(time_label)//' after writing a checkpoint; continue with run.restart = .true.'
+      ierr = 128 + signal
+      timer%seconds(part_total) = wall_now() - timer%wall_start
+      call timing_write_json(trim(output_dir)//'/timing.json', timer, io_status)
+   end subroutine timing_stop_on_signal
 
    !> one progress line at most every few seconds (and always when force is set)
    !! t_shown is the time in the unit named by t_label (the namelist's t_unit)

@@ -19,6 +19,7 @@ engine_sources = files(
   'fortran/spacetime.f90',
   'fortran/file_utils.f90',
   'fortran/params.f90',
+  'fortran/sorting.f90',
   'fortran/particles.f90',
   'fortran/io_hdf5.f90',
   'fortran/snapshot.f90',

@@ -6,9 +6,12 @@
 
 Each thread count runs in its own process (OMP_NUM_THREADS is read at start-up). The
 evaluation is pytdek._tdek.bind_sph.sph_step_eval, the call sequence of the engine's
-time step on one tree; h enters from the previous evaluation perturbed by 0.5 % (as
-after a time step). Timings are omp_get_wtime per part; the table gives the best and
-the median over the repetitions.
+time step on one tree. Like the engine, it sorts the particle arrays into tree order in
+place (the first, untimed call brings the random-order polytrope into tree order; each
+timed call rebuilds the tree and permutes the arrays again, as the engine does after a
+rebuild). h enters from the previous evaluation perturbed by 0.5 % (as after a time
+step). Timings are omp_get_wtime per part; the table gives the best and the median over
+the repetitions.
 """
 
 import argparse
@@ -22,13 +25,20 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-# arrays (doubles per particle) that one evaluation reads or writes in the caller's order:
+# arrays (doubles per particle) that one evaluation reads or writes:
 # pos 3, vel 3, mass, u, alpha, h, rho, omega, div v, curl v, zeta, Balsara f,
-# acc_pressure 3, acc_visc 3, acc_grav 3 (tree + softening-gradient term), pot, du/dt, v_sig
-STATE_DOUBLES = 28
-# hydro_forces' transient tree-ordered copies: v 3, P/(Omega rho^2), c, alpha f, rho,
-# zeta/(2 Omega)
-HYDRO_SCRATCH_DOUBLES = 8
+# acc_sph 3 (pressure + viscosity), acc_grav 3 (tree + softening-gradient term), pot,
+# du/dt, v_sig
+STATE_DOUBLES = 25
+# hydro_forces' transient per-particle factors: P/(Omega rho^2), c, alpha f, zeta/(2 Omega)
+HYDRO_SCRATCH_DOUBLES = 4
+# the permutation after a tree build goes through one scratch array, 3 doubles at most
+# (transient, released before the density solve)
+PERMUTE_SCRATCH_DOUBLES = 3
+# the engine's persistent particle state (fortran/particles.f90
+# particles_bytes_per_particle, SPH scenes): 41 doubles, ID and t_start 8 B each,
+# level, remove and active flags 4 B each
+ENGINE_STATE_BYTES = 8 * 41 + 8 + 8 + 4 + 4 + 4
 
 
 def worker(n, reps):
@@ -44,15 +54,28 @@ def worker(n, reps):
     rho, h = sph.density(pos, m)
     u = 0.4 * (rho / rho.max()) ** (2.0 / 3.0)  # P = K rho^gamma
     alpha = np.full(n, 0.1)
+    # Fortran-ordered arrays, sorted in place by each call (as the engine keeps its own)
+    pos_f, vel_f = np.asfortranarray(pos.T), np.asfortranarray(vel.T)
+
+    def evaluate(hh):
+        out = _tdek.bind_sph.sph_step_eval(pos_f, vel_f, m, u, alpha, 5.0 / 3.0, sph.ETA,
+                                           1e-4, gravity.THETA, hh)
+        *_, order, seconds, tree_bytes, ierr = out
+        if ierr != 0:
+            raise RuntimeError(f"sph_step_eval ierr={ierr}")
+        return order - 1, seconds, tree_bytes
+
+    # untimed: into tree order (h follows the particles, through the returned order); the
+    # RSS growth from here covers the outputs, the tree and the scratch arrays
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    hh = h.copy()
+    evaluate(hh)
+    h = hh.copy()
     rows = []
     for k in range(reps):
         hh = h * (1.0 + 0.005 * rng.standard_normal(n))
-        out = _tdek.bind_sph.sph_step_eval(pos.T, vel.T, m, u, alpha, 5.0 / 3.0, sph.ETA,
-                                           1e-4, gravity.THETA, hh)
-        *_, seconds, tree_bytes, ierr = out
-        if ierr != 0:
-            raise RuntimeError(f"sph_step_eval ierr={ierr}")
+        order, seconds, tree_bytes = evaluate(hh)
+        h = h[order]
         rows.append(np.asarray(seconds) / n * 1e6)
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     rows = np.array(rows)
@@ -90,10 +113,14 @@ def main():
     print(f"2-thread speed-up (total): {s_best:.2f} (best), {s_med:.2f} (median)")
     tree_b = results[1]["tree_bytes"]
     state_b = STATE_DOUBLES * 8
-    scratch_b = HYDRO_SCRATCH_DOUBLES * 8
-    print(f"memory per particle: state arrays {state_b} B + tree {tree_b:.0f} B + hydro scratch "
-          f"{scratch_b} B (transient) = {state_b + tree_b + scratch_b:.0f} B; "
-          f"measured peak RSS growth during the evaluations {results[1]['rss_growth_bytes']:.0f} B")
+    scratch_b = max(HYDRO_SCRATCH_DOUBLES, PERMUTE_SCRATCH_DOUBLES) * 8
+    print(f"memory per particle (evaluation): state arrays {state_b} B + tree {tree_b:.0f} B + "
+          f"scratch {scratch_b} B (transient: hydro factors, or the permutation after a build) "
+          f"= {state_b + tree_b + scratch_b:.0f} B; measured peak RSS growth during the "
+          f"evaluations {results[1]['rss_growth_bytes']:.0f} B")
+    print(f"memory per particle (engine, SPH scenes with block steps and the black hole): "
+          f"state {ENGINE_STATE_BYTES} B + tree {tree_b:.0f} B + scratch {scratch_b} B "
+          f"= {ENGINE_STATE_BYTES + tree_b + scratch_b:.0f} B")
 
 
 if __name__ == "__main__":

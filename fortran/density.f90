@@ -18,7 +18,8 @@
 !! Neighbours come from the tree in groups: for each leaf, the leaves within the largest
 !! search radius of its particles are gathered once, and every particle filters them to
 !! its own list. If h grows beyond the radius searched, that particle is searched again.
-!! The tree's h values and hmax are updated with the result, ready for hydro_forces.
+!! The tree's hmax values are updated with the result, ready for hydro_forces. All
+!! particle arrays are in tree order (tree.f90).
 module density
    use kinds, only: dp
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, soft_dphidh
@@ -42,8 +43,9 @@ module density
 
 contains
 
-   !> Solve for h and rho of the active particles (caller order throughout).
+   !> Solve for h and rho of the active particles (tree order throughout).
    !! t      tree built (tree_build) over the current positions and masses
+   !! pos, mass (3,n), (n) positions and masses
    !! vel    (3,n) velocities, for div v and curl v
    !! active (n) which particles to solve; the others are left untouched
    !! eta    h = eta (m/rho)^(1/3); tol relative tolerance on h
@@ -51,37 +53,30 @@ contains
    !! rho, omega, divv, curlv, zeta (n) out for active particles (curlv = |curl v|)
    !! ierr   0; density_err_input; density_err_unconverged (nfail particles kept their
    !!        last iterate)
-   subroutine density_solve(t, n, vel, active, eta, tol, h, rho, omega, divv, curlv, zeta, &
+   subroutine density_solve(t, n, pos, mass, vel, active, eta, tol, h, rho, omega, divv, curlv, zeta, &
                             ierr, nfail)
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: n
-      real(dp), intent(in) :: vel(3, n), eta, tol
+      real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
       logical, intent(in) :: active(n)
       real(dp), intent(inout) :: h(n)
       real(dp), intent(inout) :: rho(n), omega(n), divv(n), curlv(n), zeta(n)
       integer, intent(out) :: ierr, nfail
       integer, allocatable :: leaves(:), nbk(:)
-      real(dp), allocatable :: nbr(:), tv(:, :)
-      integer :: il, nf, k
+      real(dp), allocatable :: nbr(:)
+      integer :: il, nf
       ierr = 0
       nfail = 0
       if (n /= t%n .or. n < 1 .or. .not. (eta > 0.0_dp) .or. .not. (tol > 0.0_dp)) then
          ierr = density_err_input
          return
       end if
-      ! velocities in tree order, so that the neighbour loops read them sequentially
-      allocate (tv(3, n))
-      !$omp parallel do schedule(static)
-      do k = 1, n
-         tv(:, k) = vel(:, t%order(k))
-      end do
-      !$omp end parallel do
       nf = 0
       !$omp parallel private(leaves, nbk, nbr) reduction(+:nf)
       allocate (leaves(t%nleaf), nbk(initial_capacity), nbr(initial_capacity))
       !$omp do schedule(dynamic, 4)
       do il = 1, t%nleaf
-         call density_leaf(t, t%leaves(il), n, tv, active, eta, tol, h, rho, omega, &
+         call density_leaf(t, t%leaves(il), n, pos, mass, vel, active, eta, tol, h, rho, omega, &
                            divv, curlv, zeta, leaves, nbk, nbr, nf)
       end do
       !$omp end do
@@ -92,68 +87,63 @@ contains
       call tree_update_h(t, n, h)
    end subroutine density_solve
 
-   !> tv: velocities in tree order
-   subroutine density_leaf(t, leaf, n, tv, active, eta, tol, h, rho, omega, divv, curlv, &
+   subroutine density_leaf(t, leaf, n, pos, mass, vel, active, eta, tol, h, rho, omega, divv, curlv, &
                            zeta, leaves, nbk, nbr, nfail)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: leaf, n
-      real(dp), intent(in) :: tv(3, n), eta, tol
+      real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
       logical, intent(in) :: active(n)
       real(dp), intent(inout) :: h(n), rho(n), omega(n), divv(n), curlv(n), zeta(n)
       integer, intent(inout) :: leaves(:)
       integer, allocatable, intent(inout) :: nbk(:)
       real(dp), allocatable, intent(inout) :: nbr(:)
       integer, intent(inout) :: nfail
-      integer :: ka, a, nl, nnb, iter, ierr
+      integer :: a, nl, nnb, iter, ierr
       real(dp) :: h0, radius, ha, rs, hnew, rhos, drhodh, rhoh, f, df, xa(3)
       logical :: any_active, converged
 
       any_active = .false.
-      do ka = t%first(leaf), t%last(leaf)
-         if (active(t%order(ka))) any_active = .true.
-      end do
+      any_active = any(active(t%first(leaf):t%last(leaf)))
       if (.not. any_active) return
 
       h0 = leaf_h_guess(t, leaf, eta)
       radius = 0.0_dp
-      do ka = t%first(leaf), t%last(leaf)
-         a = t%order(ka)
+      do a = t%first(leaf), t%last(leaf)
          if (.not. active(a)) cycle
          if (.not. (h(a) > 0.0_dp)) h(a) = h0
          radius = max(radius, kernel_radius*search_factor*h(a))
       end do
       call tree_gather_leaves(t, leaf, radius, .false., size(leaves), leaves, nl, ierr)
 
-      do ka = t%first(leaf), t%last(leaf)
-         a = t%order(ka)
+      do a = t%first(leaf), t%last(leaf)
          if (.not. active(a)) cycle
-         xa = t%xyzh(1:3, ka)
+         xa = pos(:, a)
          ha = h(a)
          rs = kernel_radius*search_factor*ha
-         call filter_leaves(t, xa, rs, leaves, nl, nbk, nbr, nnb)
+         call filter_leaves(t, pos, xa, rs, leaves, nl, nbk, nbr, nnb)
          converged = .false.
          do iter = 1, max_iterations
-            call sums(t, nbk, nbr, nnb, ha, rhos, drhodh)
-            rhoh = t%pm(ka)*(eta/ha)**3
+            call sums(mass, nbk, nbr, nnb, ha, rhos, drhodh)
+            rhoh = mass(a)*(eta/ha)**3
             f = rhos - rhoh
             df = drhodh + 3.0_dp*rhoh/ha
             if (df > 0.0_dp) then
                hnew = ha - f/df
             else
-               hnew = eta*(t%pm(ka)/rhos)**(1.0_dp/3.0_dp)
+               hnew = eta*(mass(a)/rhos)**(1.0_dp/3.0_dp)
             end if
             hnew = min(max(hnew, ha/max_step_factor), ha*max_step_factor)
             converged = abs(hnew - ha) < tol*ha
             ha = hnew
             if (kernel_radius*ha >= rs) then
                rs = kernel_radius*search_factor*ha
-               call point_gather(t, xa, rs, nbk, nbr, nnb)
+               call point_gather(t, pos, xa, rs, nbk, nbr, nnb)
             end if
             if (converged) exit
          end do
          if (.not. converged) nfail = nfail + 1
          h(a) = ha
-         call final_sums(t, n, ka, tv, nbk, nbr, nnb, ha, rho(a), omega(a), divv(a), curlv(a), &
+         call final_sums(n, a, pos, mass, vel, nbk, nbr, nnb, ha, rho(a), omega(a), divv(a), curlv(a), &
                          zeta(a))
       end do
    end subroutine density_leaf
@@ -173,10 +163,10 @@ contains
       h0 = eta*(side(1)*side(2)*side(3)/c)**(1.0_dp/3.0_dp)
    end function leaf_h_guess
 
-   !> slots and distances of the particles of the gathered leaves within rs of x
-   subroutine filter_leaves(t, x, rs, leaves, nl, nbk, nbr, nnb)
+   !> indices and distances of the particles of the gathered leaves within rs of x
+   subroutine filter_leaves(t, pos, x, rs, leaves, nl, nbk, nbr, nnb)
       type(tree_t), intent(in) :: t
-      real(dp), intent(in) :: x(3), rs
+      real(dp), intent(in) :: pos(:, :), x(3), rs
       integer, intent(in) :: leaves(:), nl
       integer, allocatable, intent(inout) :: nbk(:)
       real(dp), allocatable, intent(inout) :: nbr(:)
@@ -191,7 +181,7 @@ contains
          if (g(1)*g(1) + g(2)*g(2) + g(3)*g(3) >= rs2) cycle
          if (nnb + t%leaf_size > size(nbk)) call grow(nbk, nbr, nnb + t%leaf_size)
          do k = t%first(i), t%last(i)
-            d = t%xyzh(1:3, k) - x
+            d = pos(:, k) - x
             r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
             if (r2 < rs2) then
                nnb = nnb + 1
@@ -203,9 +193,9 @@ contains
    end subroutine filter_leaves
 
    !> the same for one point, walking the whole tree (used when h outgrew the search)
-   subroutine point_gather(t, x, rs, nbk, nbr, nnb)
+   subroutine point_gather(t, pos, x, rs, nbk, nbr, nnb)
       type(tree_t), intent(in) :: t
-      real(dp), intent(in) :: x(3), rs
+      real(dp), intent(in) :: pos(:, :), x(3), rs
       integer, allocatable, intent(inout) :: nbk(:)
       real(dp), allocatable, intent(inout) :: nbr(:)
       integer, intent(out) :: nnb
@@ -220,7 +210,7 @@ contains
             if (t%next(i) == i + 1) then
                if (nnb + t%leaf_size > size(nbk)) call grow(nbk, nbr, nnb + t%leaf_size)
                do k = t%first(i), t%last(i)
-                  d = t%xyzh(1:3, k) - x
+                  d = pos(:, k) - x
                   r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
                   if (r2 < rs2) then
                      nnb = nnb + 1
@@ -256,8 +246,8 @@ contains
    end subroutine grow
 
    !> sum_b m_b W(r_ab, h) and sum_b m_b dW/dh over the neighbour list
-   pure subroutine sums(t, nbk, nbr, nnb, h, rhos, drhodh)
-      type(tree_t), intent(in) :: t
+   pure subroutine sums(mass, nbk, nbr, nnb, h, rhos, drhodh)
+      real(dp), intent(in) :: mass(:)
       integer, intent(in) :: nbk(:), nnb
       real(dp), intent(in) :: nbr(:), h
       real(dp), intent(out) :: rhos, drhodh
@@ -270,23 +260,22 @@ contains
          q = nbr(j)*hinv
          if (q < kernel_radius) then
             call kernel_f_df(q, f, df)
-            sw = sw + t%pm(nbk(j))*f
-            sd = sd - t%pm(nbk(j))*(3.0_dp*f + q*df)
+            sw = sw + mass(nbk(j))*f
+            sd = sd - mass(nbk(j))*(3.0_dp*f + q*df)
          end if
       end do
       rhos = kernel_norm*sw*hinv**3
       drhodh = kernel_norm*sd*hinv**4
    end subroutine sums
 
-   subroutine final_sums(t, n, ka, tv, nbk, nbr, nnb, h, rho, omega, divv, curlv, zeta)
-      type(tree_t), intent(in) :: t
-      integer, intent(in) :: n, ka, nbk(:), nnb
-      real(dp), intent(in) :: tv(3, n), nbr(:), h
+   subroutine final_sums(n, a, pos, mass, vel, nbk, nbr, nnb, h, rho, omega, divv, curlv, zeta)
+      integer, intent(in) :: n, a, nbk(:), nnb
+      real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), nbr(:), h
       real(dp), intent(out) :: rho, omega, divv, curlv, zeta
       integer :: j, k
       real(dp) :: hinv, q, f, df, sw, sd, r, dx(3), dv(3), va(3), fm, sdiv, scurl(3), sz
       hinv = 1.0_dp/h
-      va = tv(:, ka)
+      va = vel(:, a)
       sw = 0.0_dp
       sd = 0.0_dp
       sdiv = 0.0_dp
@@ -298,14 +287,14 @@ contains
          if (q < kernel_radius) then
             k = nbk(j)
             call kernel_f_df(q, f, df)
-            sw = sw + t%pm(k)*f
-            sd = sd - t%pm(k)*(3.0_dp*f + q*df)
-            if (k /= ka) sz = sz + t%pm(k)*soft_dphidh(r, h)
+            sw = sw + mass(k)*f
+            sd = sd - mass(k)*(3.0_dp*f + q*df)
+            if (k /= a) sz = sz + mass(k)*soft_dphidh(r, h)
             if (r > 0.0_dp) then
                ! m_b F_ab / r with grad_a W_ab = F_ab (r_a - r_b)/r
-               fm = t%pm(k)*df/r
-               dx = t%xyzh(1:3, ka) - t%xyzh(1:3, k)
-               dv = va - tv(:, k)
+               fm = mass(k)*df/r
+               dx = pos(:, a) - pos(:, k)
+               dv = va - vel(:, k)
                sdiv = sdiv + fm*(dv(1)*dx(1) + dv(2)*dx(2) + dv(3)*dx(3))
                scurl(1) = scurl(1) + fm*(dv(2)*dx(3) - dv(3)*dx(2))
                scurl(2) = scurl(2) + fm*(dv(3)*dx(1) - dv(1)*dx(3))

@@ -4,6 +4,7 @@
 module evolution_log
    use kinds, only: dp, i8
    use particles, only: particles_t
+   use sorting, only: sort_index
    implicit none
    private
 
@@ -129,37 +130,6 @@ contains
          end if
       end do
    end function is_core
-
-   !> index order of ascending keys (heap sort: O(n log n), no recursion)
-   subroutine sort_index(keys, order)
-      real(dp), intent(in) :: keys(:)
-      integer, intent(out) :: order(:)
-      integer :: n, k, root, child, tmp, last
-      n = size(keys)
-      order = [(k, k=1, n)]
-      do k = n/2, 1, -1
-         call sift(k, n)
-      end do
-      do last = n, 2, -1
-         tmp = order(1); order(1) = order(last); order(last) = tmp
-         call sift(1, last - 1)
-      end do
-   contains
-      subroutine sift(start, finish)
-         integer, intent(in) :: start, finish
-         root = start
-         do
-            child = 2*root
-            if (child > finish) exit
-            if (child < finish) then
-               if (keys(order(child + 1)) > keys(order(child))) child = child + 1
-            end if
-            if (keys(order(root)) >= keys(order(child))) exit
-            tmp = order(root); order(root) = order(child); order(child) = tmp
-            root = child
-         end do
-      end subroutine sift
-   end subroutine sort_index
 
    pure subroutine sort_ids(ids)
       integer(i8), intent(inout) :: ids(:)

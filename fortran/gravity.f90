@@ -67,12 +67,13 @@ contains
       end if
    end subroutine gravity_pair
 
-   !> Tree accelerations acc(3,n) and potentials pot(n) (caller order) of the active
-   !! particles; the others are left untouched. The tree must hold current positions,
-   !! masses and h (tree_build / tree_refresh / density_solve).
-   subroutine gravity_tree(t, n, active, theta, acc, pot, ierr)
+   !> Tree accelerations acc(3,n) and potentials pot(n) of the active particles; the
+   !! others are left untouched. All arrays in tree order; the tree's nodes must describe
+   !! the current positions, masses and h (tree_build / tree_refresh / density_solve).
+   subroutine gravity_tree(t, n, pos, mass, h, active, theta, acc, pot, ierr)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
+      real(dp), intent(in) :: pos(3, n), mass(n), h(n)
       logical, intent(in) :: active(n)
       real(dp), intent(in) :: theta
       real(dp), intent(inout) :: acc(3, n), pot(n)
@@ -89,7 +90,7 @@ contains
       allocate (lists%near_leaf(t%nleaf))
       !$omp do schedule(dynamic, 2)
       do il = 1, t%nleaf
-         call group_gravity(t, t%leaves(il), n, active, theta, acc, pot, lists)
+         call group_gravity(t, t%leaves(il), n, pos, mass, h, active, theta, acc, pot, lists)
       end do
       !$omp end do
       deallocate (lists%mp, lists%far, lists%near_leaf)
@@ -115,23 +116,21 @@ contains
    !> One walk for the group `leaf`, then the sums for its active particles:
    !! accepted nodes (quadrupole), far particles (opened leaves beyond softening range of
    !! the whole group: plain Newtonian) and near leaves (softening tested per pair).
-   subroutine group_gravity(t, leaf, n, active, theta, acc, pot, lists)
+   subroutine group_gravity(t, leaf, n, pos, mass, h, active, theta, acc, pot, lists)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: leaf, n
+      real(dp), intent(in) :: pos(3, n), mass(n), h(n)
       logical, intent(in) :: active(n)
       real(dp), intent(in) :: theta
       real(dp), intent(inout) :: acc(3, n), pot(n)
       type(interaction_lists_t), intent(inout) :: lists
-      integer :: ka, a, i, nn, nf, nnear, j, k, c
+      integer :: a, i, nn, nf, nnear, j, k, c
       real(dp) :: glo(3), ghi(3), ghmax, g(3), d2, rs, theta2, xa(3), ha, phi
       real(dp) :: d(3), r2, rinv, r2inv, r3inv, qd(3), dqd, fr, ph, ax, ay, az, q5
       real(dp) :: r, hb, hainv, hbinv, fa, pa, fb, pb
       logical :: any_active
 
-      any_active = .false.
-      do ka = t%first(leaf), t%last(leaf)
-         if (active(t%order(ka))) any_active = .true.
-      end do
+      any_active = any(active(t%first(leaf):t%last(leaf)))
       if (.not. any_active) return
 
       glo = t%lo(:, leaf)
@@ -162,8 +161,8 @@ contains
                if (nf + c > size(lists%far, 1)) call ensure(lists%far, nf + c)
                do k = t%first(i), t%last(i)
                   nf = nf + 1
-                  lists%far(nf, 1:3) = t%xyzh(1:3, k)
-                  lists%far(nf, 4) = t%pm(k)
+                  lists%far(nf, 1:3) = pos(:, k)
+                  lists%far(nf, 4) = mass(k)
                end do
             end if
          else if (t%next(i) == i + 1) then
@@ -173,11 +172,10 @@ contains
          i = i + 1
       end do
 
-      do ka = t%first(leaf), t%last(leaf)
-         a = t%order(ka)
+      do a = t%first(leaf), t%last(leaf)
          if (.not. active(a)) cycle
-         xa = t%xyzh(1:3, ka)
-         ha = t%xyzh(4, ka)
+         xa = pos(:, a)
+         ha = h(a)
          hainv = 1.0_dp/ha
          ax = 0.0_dp
          ay = 0.0_dp
@@ -243,10 +241,10 @@ contains
                end if
                !$omp simd private(d, r2inv, rinv, ph, fr) reduction(+:ax, ay, az, phi)
                do k = t%first(i), t%last(i)
-                  d = xa - t%xyzh(1:3, k)
+                  d = xa - pos(:, k)
                   r2inv = 1.0_dp/(d(1)*d(1) + d(2)*d(2) + d(3)*d(3))
                   rinv = sqrt(r2inv)
-                  ph = t%pm(k)*rinv
+                  ph = mass(k)*rinv
                   fr = ph*r2inv
                   ax = ax - fr*d(1)
                   ay = ay - fr*d(2)
@@ -255,11 +253,11 @@ contains
                end do
             else
                do k = t%first(i), t%last(i)
-                  if (k == ka) cycle
-                  d = xa - t%xyzh(1:3, k)
+                  if (k == a) cycle
+                  d = xa - pos(:, k)
                   r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
                   r = sqrt(r2)
-                  hb = t%xyzh(4, k)
+                  hb = h(k)
                   if (r >= kernel_radius*max(ha, hb)) then
                      rinv = 1.0_dp/r
                      fr = rinv*rinv*rinv
@@ -273,11 +271,11 @@ contains
                      fr = 0.5_dp*(fa + fb)
                      ph = 0.5_dp*(pa + pb)
                   end if
-                  fr = fr*t%pm(k)
+                  fr = fr*mass(k)
                   ax = ax - fr*d(1)
                   ay = ay - fr*d(2)
                   az = az - fr*d(3)
-                  phi = phi + t%pm(k)*ph
+                  phi = phi + mass(k)*ph
                end do
             end if
          end do

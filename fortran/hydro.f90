@@ -21,8 +21,10 @@
 !! sound speed is that of the fluid, c = c(u) (docs/decisions/relativistic-coupling.md).
 !! Without lorentz, Gamma = 1.
 !!
-!! Outputs are split: acc_pressure is the SPH estimate of -grad P / rho (the grad-h
-!! form), acc_visc the viscous part, dudt the total (pressure + shock heating).
+!! Outputs: acc_sph is the SPH acceleration, pressure (the grad-h estimate of -grad P / rho)
+!! plus viscosity, or the pressure part alone when the optional acc_visc is given for the
+!! viscous part (tests); dudt the total (pressure + shock heating). All particle arrays are
+!! in tree order (tree.f90).
 !! vsig_a = max_b (c_a + c_b - 3 min(w_ab, 0)) (at least c_a) for dt = C h / vsig.
 !!
 !! Self-gravity with adaptive softening (optional arguments zeta, acc_gravity_gradh): the
@@ -82,51 +84,52 @@ module hydro
 
 contains
 
-   !> Pressure and viscous accelerations, du/dt and signal velocity of the active
-   !! particles (caller order). The tree must hold the current positions, masses and
-   !! smoothing lengths (density_solve leaves it so). All inputs (n) or (3,n):
-   !! vel, rho (the density of the SPH sums), u (specific internal energy), omega (grad-h
-   !! factor), alpha (viscosity parameter), balsara (limiter factor in [0,1]; 1 disables
-   !! it). gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed from u).
-   subroutine hydro_forces(t, n, vel, rho, u, omega, alpha, balsara, active, gamma, &
-                           acc_pressure, acc_visc, dudt, vsig, ierr, zeta, acc_gravity_gradh, lorentz)
+   !> SPH accelerations, du/dt and signal velocity of the active particles. The tree's
+   !! nodes must describe the current positions, masses and smoothing lengths
+   !! (density_solve leaves them so). All inputs (n) or (3,n), in tree order: pos, mass,
+   !! h, vel, rho (the density of the SPH sums), u (specific internal energy), omega
+   !! (grad-h factor), alpha (viscosity parameter), balsara (limiter factor in [0,1]; 1
+   !! disables it). gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed
+   !! from u). acc_visc: see the module header.
+   subroutine hydro_forces(t, n, pos, mass, h, vel, rho, u, omega, alpha, balsara, active, gamma, &
+                           acc_sph, dudt, vsig, ierr, acc_visc, zeta, acc_gravity_gradh, lorentz)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
+      real(dp), intent(in) :: pos(3, n), mass(n), h(n)
       real(dp), intent(in) :: vel(3, n), rho(n), u(n), omega(n), alpha(n), balsara(n), gamma
       logical, intent(in) :: active(n)
-      real(dp), intent(inout) :: acc_pressure(3, n), acc_visc(3, n), dudt(n), vsig(n)
+      real(dp), intent(inout) :: acc_sph(3, n), dudt(n), vsig(n)
       integer, intent(out) :: ierr
+      real(dp), intent(inout), optional :: acc_visc(3, n)
       real(dp), intent(in), optional :: zeta(n)
       real(dp), intent(inout), optional :: acc_gravity_gradh(3, n)
       real(dp), intent(in), optional :: lorentz(n)
-      real(dp), allocatable :: tv(:, :), aux(:, :)
+      real(dp), allocatable :: aux(:, :)
       integer, allocatable :: leaves(:)
-      integer :: k, i, il, e
-      logical :: with_zeta, with_lorentz
+      integer :: k, il, e
+      logical :: with_zeta, with_lorentz, split
       ierr = 0
       if (n /= t%n .or. .not. (gamma > 1.0_dp)) then
          ierr = hydro_err_input
          return
       end if
-      ! per-particle quantities in tree order: v, A = P/(Omega rho^2), c, alpha f, rho,
+      ! per-particle factors of the pair terms: A = P/(Omega rho^2), c, alpha f,
       ! zeta/(2 Omega)
       with_zeta = present(zeta) .and. present(acc_gravity_gradh)
       with_lorentz = present(lorentz)
-      allocate (tv(3, n), aux(5, n))
-      !$omp parallel do schedule(static) private(i)
+      split = present(acc_visc)
+      allocate (aux(4, n))
+      !$omp parallel do schedule(static)
       do k = 1, n
-         i = t%order(k)
-         tv(:, k) = vel(:, i)
          if (with_lorentz) then
-            aux(1, k) = (gamma - 1.0_dp)*(u(i)/lorentz(i))/(omega(i)*rho(i))
+            aux(1, k) = (gamma - 1.0_dp)*(u(k)/lorentz(k))/(omega(k)*rho(k))
          else
-            aux(1, k) = (gamma - 1.0_dp)*u(i)/(omega(i)*rho(i))
+            aux(1, k) = (gamma - 1.0_dp)*u(k)/(omega(k)*rho(k))
          end if
-         aux(2, k) = eos_sound_speed(gamma, u(i))
-         aux(3, k) = alpha(i)*balsara(i)
-         aux(4, k) = rho(i)
-         aux(5, k) = 0.0_dp
-         if (with_zeta) aux(5, k) = 0.5_dp*zeta(i)/omega(i)
+         aux(2, k) = eos_sound_speed(gamma, u(k))
+         aux(3, k) = alpha(k)*balsara(k)
+         aux(4, k) = 0.0_dp
+         if (with_zeta) aux(4, k) = 0.5_dp*zeta(k)/omega(k)
       end do
       !$omp end parallel do
       e = 0
@@ -134,12 +137,19 @@ contains
       allocate (leaves(t%nleaf))
       !$omp do schedule(dynamic, 4)
       do il = 1, t%nleaf
-         if (with_zeta) then
-            call hydro_leaf(t, t%leaves(il), n, active, tv, aux, acc_pressure, acc_visc, &
-                            acc_gravity_gradh, with_zeta, dudt, vsig, leaves, e)
+         ! arrays not asked for are stood in for by acc_sph: hydro_leaf does not touch them
+         if (with_zeta .and. split) then
+            call hydro_leaf(t, t%leaves(il), n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, e)
+         else if (with_zeta) then
+            call hydro_leaf(t, t%leaves(il), n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, e)
+         else if (split) then
+            call hydro_leaf(t, t%leaves(il), n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, e)
          else
-            call hydro_leaf(t, t%leaves(il), n, active, tv, aux, acc_pressure, acc_visc, &
-                            acc_visc, with_zeta, dudt, vsig, leaves, e)
+            call hydro_leaf(t, t%leaves(il), n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, e)
          end if
       end do
       !$omp end do
@@ -148,46 +158,44 @@ contains
       ierr = e
    end subroutine hydro_forces
 
-   !> acc_gz gets the gravity softening-gradient term added only when with_zeta (the caller
-   !! passes any (3,n) array otherwise; it is not touched)
-   subroutine hydro_leaf(t, leaf, n, active, tv, aux, acc_pressure, acc_visc, acc_gz, &
+   !> acc_visc gets the viscous part only when split (else it is added to acc_sph), acc_gz
+   !! the gravity softening-gradient term only when with_zeta (otherwise the caller passes
+   !! any (3,n) array; it is not touched)
+   subroutine hydro_leaf(t, leaf, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, split, acc_gz, &
                          with_zeta, dudt, vsig, leaves, ierr)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: leaf, n
+      real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
       logical, intent(in) :: active(n)
-      real(dp), intent(in) :: tv(:, :), aux(:, :)
-      real(dp), intent(inout) :: acc_pressure(3, n), acc_visc(3, n), acc_gz(3, n), dudt(n)
-      logical, intent(in) :: with_zeta
+      real(dp), intent(in) :: aux(:, :)
+      real(dp), intent(inout) :: acc_sph(3, n), acc_visc(3, n), acc_gz(3, n), dudt(n)
+      logical, intent(in) :: split, with_zeta
       real(dp), intent(inout) :: vsig(n)
       integer, intent(inout) :: leaves(:), ierr
-      integer :: ka, a, nl, e, j, i, k
+      integer :: a, nl, e, j, i, k
       real(dp) :: xa(3), ha, va(3), aa, ca, ala, rhoa, g(3), rs, d(3), r2, r, rinv, hb
       real(dp) :: f, df, fa, fb, ex(3), w, fp, vs, pi_ab, fbar, ap(3), av(3), du, vmax
       real(dp) :: hainv, hainv4, hbinv, za, ag(3)
       logical :: any_active
 
-      any_active = .false.
-      do ka = t%first(leaf), t%last(leaf)
-         if (active(t%order(ka))) any_active = .true.
-      end do
+      any_active = any(active(t%first(leaf):t%last(leaf)))
       if (.not. any_active) return
       call tree_gather_leaves(t, leaf, kernel_radius*t%hmax(leaf), .true., size(leaves), &
                               leaves, nl, e)
       ierr = max(ierr, e)
 
-      do ka = t%first(leaf), t%last(leaf)
-         a = t%order(ka)
+      do a = t%first(leaf), t%last(leaf)
          if (.not. active(a)) cycle
-         xa = t%xyzh(1:3, ka)
-         ha = t%xyzh(4, ka)
+         xa = pos(:, a)
+         ha = h(a)
          hainv = 1.0_dp/ha
          hainv4 = hainv**4
-         va = tv(:, ka)
-         aa = aux(1, ka)
-         ca = aux(2, ka)
-         ala = aux(3, ka)
-         rhoa = aux(4, ka)
-         za = aux(5, ka)
+         va = vel(:, a)
+         aa = aux(1, a)
+         ca = aux(2, a)
+         ala = aux(3, a)
+         rhoa = rho(a)
+         za = aux(4, a)
          ag = 0.0_dp
          ap = 0.0_dp
          av = 0.0_dp
@@ -199,10 +207,10 @@ contains
             rs = kernel_radius*max(ha, t%hmax(i))
             if (g(1)*g(1) + g(2)*g(2) + g(3)*g(3) >= rs*rs) cycle
             do k = t%first(i), t%last(i)
-               if (k == ka) cycle
-               d = xa - t%xyzh(1:3, k)
+               if (k == a) cycle
+               d = xa - pos(:, k)
                r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
-               hb = t%xyzh(4, k)
+               hb = h(k)
                rs = kernel_radius*max(ha, hb)
                if (r2 >= rs*rs .or. r2 <= 0.0_dp) cycle
                r = sqrt(r2)
@@ -213,23 +221,27 @@ contains
                call kernel_f_df(r*hbinv, f, df)
                fb = kernel_norm*df*(hbinv*hbinv)**2
                ex = d*rinv
-               w = (va(1) - tv(1, k))*ex(1) + (va(2) - tv(2, k))*ex(2) + (va(3) - tv(3, k))*ex(3)
-               fp = t%pm(k)*(aa*fa + aux(1, k)*fb)
+               w = (va(1) - vel(1, k))*ex(1) + (va(2) - vel(2, k))*ex(2) + (va(3) - vel(3, k))*ex(3)
+               fp = mass(k)*(aa*fa + aux(1, k)*fb)
                ap = ap - fp*ex
-               ag = ag - t%pm(k)*(za*fa + aux(5, k)*fb)*ex
-               du = du + aa*t%pm(k)*w*fa
+               ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
+               du = du + aa*mass(k)*w*fa
                vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
                vmax = max(vmax, vs)
                if (w < 0.0_dp) then
-                  pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + aux(4, k)))
+                  pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + rho(k)))
                   fbar = 0.5_dp*(fa + fb)
-                  av = av - t%pm(k)*pi_ab*fbar*ex
-                  du = du + 0.5_dp*t%pm(k)*pi_ab*w*fbar
+                  av = av - mass(k)*pi_ab*fbar*ex
+                  du = du + 0.5_dp*mass(k)*pi_ab*w*fbar
                end if
             end do
          end do
-         acc_pressure(:, a) = ap
-         acc_visc(:, a) = av
+         if (split) then
+            acc_sph(:, a) = ap
+            acc_visc(:, a) = av
+         else
+            acc_sph(:, a) = ap + av
+         end if
          if (with_zeta) acc_gz(:, a) = acc_gz(:, a) + ag
          dudt(a) = du
          vsig(a) = vmax

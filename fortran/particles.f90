@@ -2,8 +2,14 @@
 !! Positions and velocities are Cartesian-like coordinates of the chosen spacetime
 !! (x^i and dx^i/dt). Particles flagged for removal (accretion) are compacted out at
 !! synchronisation points; ParticleIDs stay attached to their particle.
+!!
+!! Order: between outputs the arrays are in the order of the last tree build
+!! (particles_permute with tree_t%order), so that the tree walks read them sequentially;
+!! before a snapshot or checkpoint is written they are sorted by ParticleID
+!! (particles_sort_by_id), so files list the particles in a stable order.
 module particles
    use kinds, only: dp, i8
+   use sorting, only: sort_index, permute
    implicit none
    private
 
@@ -45,6 +51,7 @@ module particles
    end type particles_t
 
    public :: particles_allocate, particles_allocate_sph, particles_compact, particles_bytes_per_particle
+   public :: particles_permute, particles_sort_by_id
 
 contains
 
@@ -89,6 +96,59 @@ contains
       bytes = 8*(3*3 + 6) + 8 + 4 + 4
       if (allocated(parts%vhalf)) bytes = bytes + 8*(4*3 + 14) + 8 + 4
    end function particles_bytes_per_particle
+
+   !> reorder every particle array: slot k takes the particle that was at order(k)
+   subroutine particles_permute(parts, order)
+      type(particles_t), intent(inout) :: parts
+      integer, intent(in) :: order(:)
+      integer :: n
+      n = parts%n
+      call permute(parts%pos(:, 1:n), order)
+      call permute(parts%vel(:, 1:n), order)
+      call permute(parts%acc(:, 1:n), order)
+      call permute(parts%mass(1:n), order)
+      call permute(parts%u(1:n), order)
+      call permute(parts%rho(1:n), order)
+      call permute(parts%h(1:n), order)
+      call permute(parts%pot(1:n), order)
+      call permute(parts%lorentz(1:n), order)
+      call permute(parts%id(1:n), order)
+      call permute(parts%level(1:n), order)
+      call permute(parts%remove(1:n), order)
+      if (.not. allocated(parts%vhalf)) return
+      call permute(parts%vhalf(:, 1:n), order)
+      call permute(parts%vpred(:, 1:n), order)
+      call permute(parts%acc_sph(:, 1:n), order)
+      call permute(parts%acc_grav(:, 1:n), order)
+      call permute(parts%uhalf(1:n), order)
+      call permute(parts%upred(1:n), order)
+      call permute(parts%dudt(1:n), order)
+      call permute(parts%omega(1:n), order)
+      call permute(parts%divv(1:n), order)
+      call permute(parts%curlv(1:n), order)
+      call permute(parts%zeta(1:n), order)
+      call permute(parts%alpha(1:n), order)
+      call permute(parts%balsara(1:n), order)
+      call permute(parts%vsig(1:n), order)
+      call permute(parts%density_sph(1:n), order)
+      call permute(parts%density_pred(1:n), order)
+      call permute(parts%dpot_dt(1:n), order)
+      call permute(parts%dlnlorentz_dt(1:n), order)
+      call permute(parts%t_start(1:n), order)
+      call permute(parts%active(1:n), order)
+   end subroutine particles_permute
+
+   !> sort the particles by ParticleID (before files are written)
+   subroutine particles_sort_by_id(parts)
+      type(particles_t), intent(inout) :: parts
+      integer, allocatable :: order(:)
+      integer :: k
+      if (parts%n < 2) return
+      if (all([(parts%id(k) < parts%id(k + 1), k=1, parts%n - 1)])) return
+      allocate (order(parts%n))
+      call sort_index(real(parts%id(1:parts%n), dp), order)
+      call particles_permute(parts, order)
+   end subroutine particles_sort_by_id
 
    !> remove the flagged particles, keeping the order of the others; returns how many went
    subroutine particles_compact(parts, n_removed)

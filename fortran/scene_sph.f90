@@ -13,7 +13,7 @@ module scene_sph
    use kinds, only: dp, i8
    use units, only: unit_system_t, stellar_units, time_unit_seconds
    use params, only: params_t, msg_len
-   use particles, only: particles_t, particles_allocate_sph
+   use particles, only: particles_t, particles_allocate_sph, particles_sort_by_id
    use spacetime, only: acceleration_fn, select_acceleration, bh_radius, coords_names, coords_newton, event_horizon
    use kerr_geometry, only: kerr_radius, kerr_radius_gradient
    use integrator, only: kdk4_step
@@ -341,6 +341,7 @@ contains
          state%sync_index = state%sync_index + 1
          if (ierr /= sph_ok) then
             scene%header%time = state%time
+            call particles_sort_by_id(parts)
             call snapshot_write(trim(p%output_dir)//'/snap_failed.h5', scene%header, parts, status)
             write (msg, '(a,es12.5,a)') trim(msg)//' before t = ', state%time, '; state in snap_failed.h5'
             return
@@ -372,6 +373,8 @@ contains
             state%steps = timer%steps
             state%particle_updates = timer%particle_updates
             scene%header%time = state%time
+            ! files list the particles by ParticleID (the engine holds them in tree order)
+            call particles_sort_by_id(parts)
             call checkpoint_write(p%output_dir, scene%header, parts, record, state, ierr)
             if (ierr /= 0) then
                msg = 'cannot write a checkpoint in '//trim(p%output_dir)
@@ -395,6 +398,7 @@ contains
                          p%t_unit, trim(p%scene), .true.)
       if (scene%cfg%has_bh) call accreted_write(trim(p%output_dir)//'/accreted.h5', record%ids, record%masses, &
                                                 record%times, record%n, ierr)
+      call particles_sort_by_id(parts)
       if (p%scene == 'relax') call write_relaxed_star(trim(p%output_dir)//'/relaxed_star.h5', scene%header, parts, ierr)
       call timing_write_json(trim(p%output_dir)//'/timing.json', timer, ierr)
       close (evo_unit)
@@ -417,6 +421,7 @@ contains
          integer, intent(in) :: index
          scene%header%time = state%time
          scene%header%time_since_pericentre = state%time - scene%t_offset
+         call particles_sort_by_id(parts)
          call snapshot_write(snapshot_name(p%output_dir, index), scene%header, parts, ierr)
          if (ierr /= 0) msg = 'cannot write '//snapshot_name(p%output_dir, index)
       end subroutine write_output

@@ -25,7 +25,7 @@
 !! neighbours within limiter_levels levels (Saitoh & Makino 2009), waking particles up.
 module sph_evolve
    use kinds, only: dp, i8
-   use particles, only: particles_t
+   use particles, only: particles_t, particles_permute
    use spacetime, only: acceleration_fn, bh_radius, light_cone_timestep
    use integrator, only: implicit_kick
    use timestep, only: ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
@@ -287,7 +287,7 @@ contains
       if (cfg%has_bh) then
          call force_covector(cfg, parts, k, force)
          ! guess: the closing half kick with the acceleration of the step's start, which the
-         ! opening kick put into vhalf - vel (parts%acc holds the viscous part by now)
+         ! opening kick put into vhalf - vel
          call implicit_kick(cfg%accel, cfg%spin, parts%pos(:, k), parts%vhalf(:, k), &
                             2.0_dp*parts%vhalf(:, k) - parts%vel(:, k), cfg%relativistic, force, 0.5_dp*dt, &
                             cfg%kick_tolerance, v_new, a_new, lorentz_new, converged, n_eval)
@@ -468,12 +468,13 @@ contains
       n = parts%n
       msg = ''
       call timer_start(timer, part_tree)
+      ierr = 0
       if (rebuild .or. t%n /= n) then
-         call tree_build(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), ierr)
-      else
-         call tree_refresh(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n))
-         ierr = 0
+         ! the particle arrays follow the new tree order (tree.f90)
+         call tree_build(t, n, parts%pos(:, 1:n), ierr)
+         if (ierr == 0) call particles_permute(parts, t%order)
       end if
+      if (ierr == 0) call tree_refresh(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n))
       call timer_stop(timer, part_tree)
       if (ierr /= 0) then
          msg = 'tree build failed'
@@ -488,7 +489,8 @@ contains
          allocate (divv_start(n))
       end if
       divv_start(1:n) = parts%divv(1:n)
-      call density_solve(t, n, parts%vpred(:, 1:n), parts%active(1:n), eta_default, density_tol_default, &
+      call density_solve(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%vpred(:, 1:n), parts%active(1:n), &
+                         eta_default, density_tol_default, &
                          parts%h(1:n), parts%density_sph(1:n), parts%omega(1:n), parts%divv(1:n), &
                          parts%curlv(1:n), parts%zeta(1:n), ierr, nfail)
       call timer_stop(timer, part_density)
@@ -502,7 +504,8 @@ contains
       call timer_start(timer, part_gravity)
       if (cfg%self_gravity) then
          parts%dpot_dt(1:n) = merge(parts%pot(1:n), parts%dpot_dt(1:n), parts%active(1:n))   ! old Phi
-         call gravity_tree(t, n, parts%active(1:n), cfg%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr)
+         call gravity_tree(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%active(1:n), &
+                           cfg%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr)
          if (ierr /= 0) then
             msg = 'gravity: interaction buffer overflow'
             return
@@ -543,15 +546,17 @@ contains
          ! with the softening-gradient term of self-gravity added to acc_grav; the SPH sums use
          ! D, so the pressure takes u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the
          ! sound speed u
-         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
+         call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
+                           parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
-                           parts%acc_sph(:, 1:n), parts%acc(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
+                           parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
                            zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n), &
                            lorentz=parts%lorentz(1:n))
       else
-         call hydro_forces(t, n, parts%vpred(:, 1:n), parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
+         call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
+                           parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
-                           parts%acc_sph(:, 1:n), parts%acc(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
+                           parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
                            lorentz=parts%lorentz(1:n))
       end if
       call timer_stop(timer, part_hydro)
@@ -559,12 +564,6 @@ contains
          msg = 'hydro forces: neighbour buffer overflow or invalid input'
          return
       end if
-      ! hydro_forces returns the viscous part separately (here in acc, overwritten below)
-      !$omp parallel do schedule(static)
-      do k = 1, n
-         if (parts%active(k)) parts%acc_sph(:, k) = parts%acc_sph(:, k) + parts%acc(:, k)
-      end do
-      !$omp end parallel do
 
    end subroutine evaluate_forces
 
@@ -590,7 +589,8 @@ contains
          if (.not. parts%active(k)) cycle
          target_level = parts%level(k) - limiter_levels
          if (target_level <= 0) cycle
-         call tree_neighbours(t, parts%pos(:, k), kernel_radius*parts%h(k), max_neighbours_limiter, list, nfound, e)
+         call tree_neighbours(t, parts%pos(:, 1:parts%n), parts%pos(:, k), kernel_radius*parts%h(k), &
+                              max_neighbours_limiter, list, nfound, e)
          do m = 1, min(nfound, max_neighbours_limiter)
             j = list(m)
             if (parts%level(j) < target_level) then

@@ -9,11 +9,15 @@
 !! depth first (left child = i+1, right child = next(i+1)), subtrees are built as
 !! independent OpenMP tasks, and walks are stackless (open: i+1, skip: next(i)).
 !!
-!! Particle order: the tree keeps its own copy of positions, h and masses in tree order
-!! (leaves are contiguous ranges first(i):last(i)), so walks read memory sequentially.
-!! order(k) is the caller's index of the particle in tree slot k, slot(i) its inverse.
-!! Callers never need to reorder their arrays; every routine returns results in the
-!! caller's order.
+!! Particle order: the tree holds no copy of the particles; the caller keeps them in tree
+!! order (leaves are contiguous ranges first(i):last(i), so walks read memory
+!! sequentially). tree_build leaves in order(k) the index of the particle that slot k is
+!! to hold; the caller permutes its particle arrays by it (sorting.f90 permute;
+!! tree_build_sorted does it for positions, masses and h) and calls tree_refresh. From
+!! then on slot = particle index: every walk takes the tree-ordered positions, masses and
+!! h as arguments and returns particle indices. (The engine keeps its arrays in tree
+!! order, at 4 bytes per particle for order instead of 48 for copies; the f2py bindings
+!! sort copies and return results in the caller's order.)
 !!
 !! Node data (refreshed from current positions, masses and h by tree_refresh, without
 !! re-sorting): tight bounding box, mass, centre of mass, traceless quadrupole
@@ -27,6 +31,7 @@
 module tree
    use kinds, only: dp
    use kernel, only: kernel_radius
+   use sorting, only: permute
    implicit none
    private
 
@@ -39,10 +44,7 @@ module tree
       integer :: nnode = 0                   !< number of nodes; node 1 is the root
       integer :: nleaf = 0                   !< number of leaves
       integer :: leaf_size = leaf_size_default
-      integer, allocatable :: order(:)       !< order(k): caller index of tree slot k
-      integer, allocatable :: slot(:)        !< slot(i): tree slot of caller particle i
-      real(dp), allocatable :: xyzh(:, :)    !< (4,n) x, y, z, h in tree order
-      real(dp), allocatable :: pm(:)         !< (n) masses in tree order
+      integer, allocatable :: order(:)       !< order(k): index before the last build's sort of slot k
       integer, allocatable :: first(:), last(:), next(:)  !< (nnode) slot range, skip pointer
       integer, allocatable :: leaves(:)      !< (nleaf) node index of each leaf, depth first
       real(dp), allocatable :: lo(:, :), hi(:, :)   !< (3,nnode) tight bounding box
@@ -53,7 +55,7 @@ module tree
       real(dp), allocatable :: hmax(:)       !< (nnode) largest h in the node
    end type tree_t
 
-   public :: tree_build, tree_refresh, tree_update_h, tree_free, tree_neighbours
+   public :: tree_build, tree_build_sorted, tree_refresh, tree_update_h, tree_free, tree_neighbours
    public :: tree_gather_leaves, tree_is_leaf, tree_memory_bytes
 
 contains
@@ -77,13 +79,15 @@ contains
       tree_is_leaf = t%next(i) == i + 1
    end function tree_is_leaf
 
-   !> Build the tree over pos(3,n) with masses and smoothing lengths h (h may be zero
-   !! for a tree used only for neighbour search by radius or unsoftened gravity).
+   !> Build the tree's shape over pos(3,n) (any order) and set t%order: slot k is to take
+   !! the particle now at index order(k). The node data are not set: permute the particle
+   !! arrays by t%order (sorting.f90 permute, particles.f90 particles_permute), then call
+   !! tree_refresh with them (or use tree_build_sorted, which does all three).
    !! ierr = 1 when n < 1 or leaf_size < 1, 2 when a coordinate is not finite.
-   subroutine tree_build(t, n, pos, mass, h, ierr, leaf_size)
+   subroutine tree_build(t, n, pos, ierr, leaf_size)
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: n
-      real(dp), intent(in) :: pos(3, n), mass(n), h(n)
+      real(dp), intent(in) :: pos(3, n)
       integer, intent(out) :: ierr
       integer, intent(in), optional :: leaf_size
       integer :: i, k
@@ -116,8 +120,25 @@ contains
             t%leaves(k) = i
          end if
       end do
-      call tree_refresh(t, n, pos, mass, h)
    end subroutine tree_build
+
+   !> tree_build, then pos, mass and h sorted into tree order in place and the node data
+   !! set from them (h may be zero for a tree used only for neighbour search by radius or
+   !! unsoftened gravity); the caller permutes any other particle arrays by t%order.
+   !! ierr as tree_build (nothing is sorted then).
+   subroutine tree_build_sorted(t, n, pos, mass, h, ierr, leaf_size)
+      type(tree_t), intent(inout) :: t
+      integer, intent(in) :: n
+      real(dp), intent(inout) :: pos(3, n), mass(n), h(n)
+      integer, intent(out) :: ierr
+      integer, intent(in), optional :: leaf_size
+      call tree_build(t, n, pos, ierr, leaf_size)
+      if (ierr /= 0) return
+      call permute(pos, t%order)
+      call permute(mass, t%order)
+      call permute(h, t%order)
+      call tree_refresh(t, n, pos, mass, h)
+   end subroutine tree_build_sorted
 
    subroutine allocate_tree(t, n)
       type(tree_t), intent(inout) :: t
@@ -127,7 +148,7 @@ contains
       nleaf = (nnode + 1)/2
       if (t%n /= n .or. t%nnode /= nnode) then
          call tree_free(t)
-         allocate (t%order(n), t%slot(n), t%xyzh(4, n), t%pm(n))
+         allocate (t%order(n))
          allocate (t%first(nnode), t%last(nnode), t%next(nnode), t%leaves(nleaf))
          allocate (t%lo(3, nnode), t%hi(3, nnode), t%com(3, nnode), t%mass(nnode))
          allocate (t%quad(6, nnode), t%rmax(nnode), t%hmax(nnode))
@@ -141,7 +162,7 @@ contains
 
    subroutine tree_free(t)
       type(tree_t), intent(inout) :: t
-      if (allocated(t%order)) deallocate (t%order, t%slot, t%xyzh, t%pm)
+      if (allocated(t%order)) deallocate (t%order)
       if (allocated(t%first)) deallocate (t%first, t%last, t%next, t%leaves)
       if (allocated(t%lo)) deallocate (t%lo, t%hi, t%com, t%mass, t%quad, t%rmax, t%hmax)
       t%n = 0
@@ -222,27 +243,18 @@ contains
       end do
    end subroutine select_kth
 
-   !> Copy positions, masses and h into tree order and recompute every node's box,
-   !! moments, rmax and hmax, keeping the particle order of the last tree_build. Cheap
+   !> Recompute every node's box, moments, rmax and hmax from the (tree-ordered)
+   !! positions, masses and h, keeping the particle order of the last tree_build. Cheap
    !! (O(N)); valid for any positions, but the tree is only efficient while particles
    !! have not moved far from where it was built.
    subroutine tree_refresh(t, n, pos, mass, h)
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
-      integer :: k, i, il
-      !$omp parallel do schedule(static) private(i)
-      do k = 1, n
-         i = t%order(k)
-         t%slot(i) = k
-         t%xyzh(1:3, k) = pos(:, i)
-         t%xyzh(4, k) = h(i)
-         t%pm(k) = mass(i)
-      end do
-      !$omp end parallel do
+      integer :: i, il
       !$omp parallel do schedule(static)
       do il = 1, t%nleaf
-         call leaf_moments(t, t%leaves(il))
+         call leaf_moments(t, t%leaves(il), pos, mass, h)
       end do
       !$omp end parallel do
       do i = t%nnode, 1, -1
@@ -250,19 +262,16 @@ contains
       end do
    end subroutine tree_refresh
 
-   !> Replace the smoothing lengths (caller order) and update the nodes' hmax only
+   !> Update the nodes' hmax only, from the (tree-ordered) smoothing lengths h
    subroutine tree_update_h(t, n, h)
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: h(n)
-      integer :: k, i, il
-      !$omp parallel do schedule(static) private(i, k)
+      integer :: i, il
+      !$omp parallel do schedule(static) private(i)
       do il = 1, t%nleaf
          i = t%leaves(il)
-         do k = t%first(i), t%last(i)
-            t%xyzh(4, k) = h(t%order(k))
-         end do
-         t%hmax(i) = maxval(t%xyzh(4, t%first(i):t%last(i)))
+         t%hmax(i) = maxval(h(t%first(i):t%last(i)))
       end do
       !$omp end parallel do
       do i = t%nnode, 1, -1
@@ -270,23 +279,24 @@ contains
       end do
    end subroutine tree_update_h
 
-   subroutine leaf_moments(t, i)
+   subroutine leaf_moments(t, i, pos, mass, h)
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: i
+      real(dp), intent(in) :: pos(:, :), mass(:), h(:)
       integer :: k
       real(dp) :: m, mtot, c(3), d(3), d2, q(6), r2max, bl(3), bh(3), hm
       mtot = 0.0_dp
       c = 0.0_dp
-      bl = t%xyzh(1:3, t%first(i))
+      bl = pos(:, t%first(i))
       bh = bl
       hm = 0.0_dp
       do k = t%first(i), t%last(i)
-         m = t%pm(k)
+         m = mass(k)
          mtot = mtot + m
-         c = c + m*t%xyzh(1:3, k)
-         bl = min(bl, t%xyzh(1:3, k))
-         bh = max(bh, t%xyzh(1:3, k))
-         hm = max(hm, t%xyzh(4, k))
+         c = c + m*pos(:, k)
+         bl = min(bl, pos(:, k))
+         bh = max(bh, pos(:, k))
+         hm = max(hm, h(k))
       end do
       if (mtot > 0.0_dp) then
          c = c/mtot
@@ -296,8 +306,8 @@ contains
       q = 0.0_dp
       r2max = 0.0_dp
       do k = t%first(i), t%last(i)
-         m = t%pm(k)
-         d = t%xyzh(1:3, k) - c
+         m = mass(k)
+         d = pos(:, k) - c
          d2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
          r2max = max(r2max, d2)
          q(1) = q(1) + m*(3.0_dp*d(1)*d(1) - d2)
@@ -356,12 +366,12 @@ contains
       t%hmax(i) = max(t%hmax(ch(1)), t%hmax(ch(2)))
    end subroutine combine_children
 
-   !> All particles j with |pos_j - x|^2 < radius^2, as caller indices in list(1:nfound).
-   !! Thread safe (reads the tree only). If more than nmax are found, list holds the
-   !! first nmax, nfound is the true count and ierr = 1.
-   subroutine tree_neighbours(t, x, radius, nmax, list, nfound, ierr)
+   !> All particles j with |pos_j - x|^2 < radius^2 (pos in tree order), as indices in
+   !! list(1:nfound). Thread safe (reads the tree only). If more than nmax are found, list
+   !! holds the first nmax, nfound is the true count and ierr = 1.
+   subroutine tree_neighbours(t, pos, x, radius, nmax, list, nfound, ierr)
       type(tree_t), intent(in) :: t
-      real(dp), intent(in) :: x(3), radius
+      real(dp), intent(in) :: pos(:, :), x(3), radius
       integer, intent(in) :: nmax
       integer, intent(out) :: list(nmax), nfound, ierr
       integer :: i, k
@@ -376,10 +386,10 @@ contains
          if (d2 < r2) then
             if (t%next(i) == i + 1) then
                do k = t%first(i), t%last(i)
-                  dx = t%xyzh(1:3, k) - x
+                  dx = pos(:, k) - x
                   if (dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3) < r2) then
                      nfound = nfound + 1
-                     if (nfound <= nmax) list(nfound) = t%order(k)
+                     if (nfound <= nmax) list(nfound) = k
                   end if
                end do
             end if
@@ -430,7 +440,7 @@ contains
    pure function tree_memory_bytes(t) result(b)
       type(tree_t), intent(in) :: t
       integer(8) :: b
-      b = int(t%n, 8)*(2*4 + 5*8) + int(t%nnode, 8)*(3*4 + 20*8) + int(t%nleaf, 8)*4
+      b = int(t%n, 8)*4 + int(t%nnode, 8)*(3*4 + 20*8) + int(t%nleaf, 8)*4
    end function tree_memory_bytes
 
 end module tree

@@ -146,7 +146,8 @@ def test_viscosity_switch_and_balsara():
 
 
 def test_step_evaluation_equals_its_parts():
-    """sph_step_eval (one tree: density, gravity, hydro) against the separate entry points"""
+    """sph_step_eval (one tree, arrays sorted in place into tree order as the engine keeps
+    them: density, gravity, hydro) against the separate entry points in the caller's order"""
     from pytdek import _tdek, gravity
 
     rng = np.random.default_rng(8)
@@ -156,23 +157,30 @@ def test_step_evaluation_equals_its_parts():
     m = np.full(n, 1.0 / n)
     u = rng.uniform(0.1, 0.3, n)
     alpha = rng.uniform(0.1, 1.0, n)
-    h = np.zeros(n)
-    rho, omega, ap, av, ag, pot, dudt, vsig, seconds, tree_bytes, ierr = \
-        _tdek.bind_sph.sph_step_eval(pos.T, vel.T, m, u, alpha, GAMMA, sph.ETA, 1e-10, 0.5, h)
+    # Fortran-ordered copies, sorted in place by the call
+    ps, vs, ms, us, als = (np.array(a.T if a.ndim == 2 else a, order="F")
+                           for a in (pos, vel, m, u, alpha))
+    hs = np.zeros(n)
+    rho, omega, acc, ag, pot, dudt, vsig, order, seconds, tree_bytes, ierr = \
+        _tdek.bind_sph.sph_step_eval(ps, vs, ms, us, als, GAMMA, sph.ETA, 1e-10, 0.5, hs)
     assert ierr == 0 and tree_bytes > 0 and np.all(seconds >= 0)
+    k = order - 1
+    np.testing.assert_array_equal(np.sort(k), np.arange(n))
+    for sorted_, original in ((ps.T, pos), (vs.T, vel), (ms, m), (us, u), (als, alpha)):
+        np.testing.assert_array_equal(sorted_, original[k])
     d = sph.density_full(pos, m, vel=vel, tol=1e-10)
-    np.testing.assert_allclose(h, d["h"], rtol=1e-12)
-    np.testing.assert_allclose(rho, d["rho"], rtol=1e-12)
+    np.testing.assert_allclose(hs, d["h"][k], rtol=1e-12)
+    np.testing.assert_allclose(rho, d["rho"][k], rtol=1e-12)
     bal = sph.balsara(d["h"], u, d["divv"], d["curlv"])
     hy = sph.hydro_forces(pos, vel, m, d["h"], d["rho"], u, d["omega"], alpha, bal, zeta=d["zeta"])
     g, p = gravity.tree_gravity(pos, m, d["h"], 0.5)
-    scale = np.abs(hy["acc_pressure"]).max()
-    np.testing.assert_allclose(ap.T, hy["acc_pressure"], atol=1e-12 * scale)
-    np.testing.assert_allclose(av.T, hy["acc_visc"], atol=1e-12 * scale)
+    expected = (hy["acc_pressure"] + hy["acc_visc"])[k]
+    np.testing.assert_allclose(acc.T, expected, atol=1e-12 * np.abs(expected).max())
     gscale = np.abs(g).max()
-    np.testing.assert_allclose(ag.T, g + hy["acc_gravity_gradh"], atol=1e-12 * gscale)
-    np.testing.assert_allclose(pot, p, rtol=1e-12)
-    np.testing.assert_allclose(dudt, hy["dudt"], atol=1e-12 * np.abs(hy["dudt"]).max())
+    np.testing.assert_allclose(ag.T, (g + hy["acc_gravity_gradh"])[k], atol=1e-12 * gscale)
+    np.testing.assert_allclose(pot, p[k], rtol=1e-12)
+    np.testing.assert_allclose(dudt, hy["dudt"][k], atol=1e-12 * np.abs(hy["dudt"]).max())
+    np.testing.assert_allclose(vsig, hy["vsig"][k], rtol=1e-12)
 
 
 def test_coincident_particles_stay_finite():

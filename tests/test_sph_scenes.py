@@ -89,7 +89,9 @@ def test_restart_reproduces_uninterrupted_sph_run(relaxed, tmp_path):
     assert result.returncode == 0, result.stderr
     a = snapshot.read_snapshot(sorted((full / "out").glob("snap_[0-9]*.h5"))[-1])[1]
     b = snapshot.read_snapshot(sorted((part / "out").glob("snap_[0-9]*.h5"))[-1])[1]
-    for key in ("Coordinates", "Velocities", "InternalEnergy", "Density", "SmoothingLength"):
+    # the engine holds its particles in tree order; files list them by ParticleID
+    assert np.all(np.diff(a["ParticleIDs"]) > 0)
+    for key in ("ParticleIDs", "Coordinates", "Velocities", "InternalEnergy", "Density", "SmoothingLength"):
         assert np.array_equal(a[key], b[key]), key
 
 

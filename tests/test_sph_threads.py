@@ -17,10 +17,12 @@ rng = np.random.default_rng(1)
 vel = rng.normal(size=pos.shape) * 0.1
 u = rng.uniform(0.1, 0.2, len(m))
 h = np.zeros(len(m))
-out = _tdek.bind_sph.sph_step_eval(pos.T, vel.T, m, u, np.full(len(m), 0.3), 5 / 3, sph.ETA,
-                                   1e-6, 0.5, h)
+alpha = np.full(len(m), 0.3)
+ps, vs = np.asfortranarray(pos.T), np.asfortranarray(vel.T)
+out = _tdek.bind_sph.sph_step_eval(ps, vs, m, u, alpha, 5 / 3, sph.ETA, 1e-6, 0.5, h)
 digest = hashlib.sha256()
-for a in list(out[:8]) + [h]:
+# outputs and the arrays sorted in place (tree order)
+for a in list(out[:8]) + [h, ps, vs, m, u]:
     digest.update(np.ascontiguousarray(a).tobytes())
 print(digest.hexdigest())
 """

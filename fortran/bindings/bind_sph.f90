@@ -1,10 +1,14 @@
 !> bind_sph: flat f2py entry points over the SPH core (tree, density, gravity, hydro).
 !! Arguments are explicit-shape arrays and scalars of iso_c_binding kinds only (see
-!! BUILD-NOTES); each call builds its own tree from the arrays given, and every result
-!! is in the caller's particle order. Logical masks arrive as integer arrays (0 = false).
+!! BUILD-NOTES); each call builds its own tree from the arrays given, sorts copies of the
+!! particle arrays into tree order (as the engine keeps its own, tree.f90), and returns
+!! every result in the caller's particle order. Logical masks arrive as integer arrays
+!! (0 = false). sph_step_eval instead sorts the caller's arrays in place, as the engine
+!! does, for the throughput benchmark.
 module bind_sph
    use iso_c_binding, only: c_double, c_int
-   use tree, only: tree_t, tree_build, tree_neighbours, tree_memory_bytes
+   use tree, only: tree_t, tree_build, tree_build_sorted, tree_neighbours, tree_memory_bytes
+   use sorting, only: permute
    use omp_lib, only: omp_get_wtime
    use density, only: density_solve
    use gravity, only: gravity_tree, gravity_direct
@@ -30,6 +34,8 @@ contains
       real(c_double), intent(out) :: rho(n), omega(n), divv(n), curlv(n), zeta(n)
       integer(c_int), intent(out) :: nfail, ierr
       type(tree_t) :: t
+      real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), out(:, :)
+      logical, allocatable :: acts(:)
       integer :: e, nf
       zeta = 0.0_c_double
       rho = 0.0_c_double
@@ -37,13 +43,26 @@ contains
       divv = 0.0_c_double
       curlv = 0.0_c_double
       nfail = 0
-      call tree_build(t, n, pos, mass, max(h, 0.0_c_double), e)
+      ps = pos
+      ms = mass
+      hs = max(h, 0.0_c_double)
+      call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 1 + 2*(e/2)
          return
       end if
-      call density_solve(t, n, vel, active /= 0, eta, tol, h, rho, omega, divv, curlv, zeta, &
-                         e, nf)
+      vs = vel(:, t%order)
+      acts = active(t%order) /= 0
+      allocate (out(n, 5), source=0.0_c_double)
+      call density_solve(t, n, ps, ms, vs, acts, eta, tol, hs, out(:, 1), out(:, 2), out(:, 3), out(:, 4), &
+                         out(:, 5), e, nf)
+      ! back to the caller's order; inactive particles keep h as given and get zeros
+      h(t%order) = merge(hs, h(t%order), acts)
+      rho(t%order) = out(:, 1)
+      omega(t%order) = out(:, 2)
+      divv(t%order) = out(:, 3)
+      curlv(t%order) = out(:, 4)
+      zeta(t%order) = out(:, 5)
       nfail = nf
       ierr = e
    end subroutine sph_density
@@ -56,12 +75,14 @@ contains
       real(c_double), intent(in) :: pos(3, n), x(3, m), radius(m)
       integer(c_int), intent(out) :: counts(m), lists(nmax, m), ierr
       type(tree_t) :: t
-      real(c_double) :: zero(n)
+      real(c_double), allocatable :: ps(:, :), ms(:), hs(:)
       integer :: j, e, nf, emax
-      zero = 0.0_c_double
       lists = 0
       counts = 0
-      call tree_build(t, n, pos, zero + 1.0_c_double, zero, e)
+      ps = pos
+      allocate (ms(n), hs(n), source=0.0_c_double)
+      ms = 1.0_c_double
+      call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 3
          return
@@ -69,8 +90,10 @@ contains
       emax = 0
       !$omp parallel do schedule(dynamic, 16) private(e, nf) reduction(max:emax)
       do j = 1, m
-         call tree_neighbours(t, x(:, j), radius(j), nmax, lists(:, j), nf, e)
+         call tree_neighbours(t, ps, x(:, j), radius(j), nmax, lists(:, j), nf, e)
          counts(j) = nf
+         ! tree slots to the caller's indices
+         lists(1:min(nf, nmax), j) = t%order(lists(1:min(nf, nmax), j))
          emax = max(emax, e)
       end do
       !$omp end parallel do
@@ -86,15 +109,22 @@ contains
       real(c_double), intent(out) :: acc(3, n), pot(n)
       integer(c_int), intent(out) :: ierr
       type(tree_t) :: t
+      real(c_double), allocatable :: ps(:, :), ms(:), hs(:), accs(:, :), pots(:)
       integer :: e
       acc = 0.0_c_double
       pot = 0.0_c_double
-      call tree_build(t, n, pos, mass, h, e)
+      ps = pos
+      ms = mass
+      hs = h
+      call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 1 + 2*(e/2)
          return
       end if
-      call gravity_tree(t, n, active /= 0, theta, acc, pot, e)
+      allocate (accs(3, n), pots(n), source=0.0_c_double)
+      call gravity_tree(t, n, ps, ms, hs, active(t%order) /= 0, theta, accs, pots, e)
+      acc(:, t%order) = accs
+      pot(t%order) = pots
       ierr = e
    end subroutine gravity_tree_eval
 
@@ -135,19 +165,36 @@ contains
       real(c_double), intent(out) :: acc_gravity_gradh(3, n)
       integer(c_int), intent(out) :: ierr
       type(tree_t) :: t
+      real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), sc(:, :), ap(:, :), av(:, :), ag(:, :)
+      real(c_double), allocatable :: du(:), vsg(:)
       integer :: e
       acc_pressure = 0.0_c_double
       acc_visc = 0.0_c_double
       acc_gravity_gradh = 0.0_c_double
       dudt = 0.0_c_double
       vsig = 0.0_c_double
-      call tree_build(t, n, pos, mass, h, e)
+      ps = pos
+      ms = mass
+      hs = h
+      call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 1 + 2*(e/2)
          return
       end if
-      call hydro_forces(t, n, vel, rho, u, omega, alpha, balsara, active /= 0, gamma, &
-                        acc_pressure, acc_visc, dudt, vsig, e, zeta, acc_gravity_gradh, lorentz)
+      vs = vel(:, t%order)
+      ! the scalars in tree order: rho, u, omega, alpha, balsara, zeta, Gamma
+      sc = reshape([rho(t%order), u(t%order), omega(t%order), alpha(t%order), balsara(t%order), &
+                    zeta(t%order), lorentz(t%order)], [n, 7])
+      allocate (ap(3, n), av(3, n), ag(3, n), source=0.0_c_double)
+      allocate (du(n), vsg(n), source=0.0_c_double)
+      call hydro_forces(t, n, ps, ms, hs, vs, sc(:, 1), sc(:, 2), sc(:, 3), sc(:, 4), sc(:, 5), &
+                        active(t%order) /= 0, gamma, ap, du, vsg, e, acc_visc=av, &
+                        zeta=sc(:, 6), acc_gravity_gradh=ag, lorentz=sc(:, 7))
+      acc_pressure(:, t%order) = ap
+      acc_visc(:, t%order) = av
+      acc_gravity_gradh(:, t%order) = ag
+      dudt(t%order) = du
+      vsig(t%order) = vsg
       ierr = e
    end subroutine hydro_lorentz_eval
 
@@ -199,20 +246,24 @@ contains
       end do
    end subroutine kernel_eval
 
-   !> One full force evaluation as the time loop does it, on one tree: build, density
-   !! and h (h in: guess), tree gravity, Balsara factor, hydro forces (adding the
-   !! softening-gradient term of gravity to acc_grav). For benchmarks and
-   !! as the reference call sequence. seconds(5): tree, density, hydro, gravity, total;
-   !! tree_bytes: memory held by the tree. ierr as the parts (first non-zero).
+   !> One full force evaluation as the time loop does it, on one tree: build and sort
+   !! into tree order, density and h (h in: guess), tree gravity, Balsara factor, hydro
+   !! forces (adding the softening-gradient term of gravity to acc_grav). For benchmarks
+   !! and as the reference call sequence. Like the engine it sorts the particle arrays in
+   !! place: pos, vel, mass, u, alpha and h come back in tree order, order(k) being the
+   !! index before the call of the particle now at k, and every output is in that order.
+   !! acc_sph: pressure + viscosity. seconds(5): tree (build and sort), density, hydro,
+   !! gravity, total; tree_bytes: memory held by the tree. ierr as the parts (first non-zero).
    subroutine sph_step_eval(n, pos, vel, mass, u, alpha, gamma, eta, tol, theta, h, rho, &
-                            omega, acc_pressure, acc_visc, acc_grav, pot, dudt, vsig, &
+                            omega, acc_sph, acc_grav, pot, dudt, vsig, order, &
                             seconds, tree_bytes, ierr)
       integer(c_int), intent(in) :: n
-      real(c_double), intent(in) :: pos(3, n), vel(3, n), mass(n), u(n), alpha(n)
+      real(c_double), intent(inout) :: pos(3, n), vel(3, n), mass(n), u(n), alpha(n)
       real(c_double), intent(in) :: gamma, eta, tol, theta
       real(c_double), intent(inout) :: h(n)
-      real(c_double), intent(out) :: rho(n), omega(n), acc_pressure(3, n), acc_visc(3, n)
+      real(c_double), intent(out) :: rho(n), omega(n), acc_sph(3, n)
       real(c_double), intent(out) :: acc_grav(3, n), pot(n), dudt(n), vsig(n), seconds(5)
+      integer(c_int), intent(out) :: order(n)
       real(c_double), intent(out) :: tree_bytes
       integer(c_int), intent(out) :: ierr
       type(tree_t) :: t
@@ -222,27 +273,33 @@ contains
       integer :: e, nf
       ierr = 0
       seconds = 0.0_c_double
+      order = 0
       allocate (divv(n), curlv(n), bal(n), act(n), zeta(n))
       act = .true.
       t0 = omp_get_wtime()
-      call tree_build(t, n, pos, mass, max(h, 0.0_c_double), e)
+      h = max(h, 0.0_c_double)
+      call tree_build_sorted(t, n, pos, mass, h, e)
       if (e /= 0) then
          ierr = 3
          return
       end if
+      call permute(vel, t%order)
+      call permute(u, t%order)
+      call permute(alpha, t%order)
+      order = t%order
       t1 = omp_get_wtime()
       seconds(1) = t1 - t0
-      call density_solve(t, n, vel, act, eta, tol, h, rho, omega, divv, curlv, zeta, e, nf)
+      call density_solve(t, n, pos, mass, vel, act, eta, tol, h, rho, omega, divv, curlv, zeta, e, nf)
       if (e /= 0 .and. ierr == 0) ierr = e
       seconds(2) = omp_get_wtime() - t1
       t1 = omp_get_wtime()
-      call gravity_tree(t, n, act, theta, acc_grav, pot, e)
+      call gravity_tree(t, n, pos, mass, h, act, theta, acc_grav, pot, e)
       if (e /= 0 .and. ierr == 0) ierr = e
       seconds(4) = omp_get_wtime() - t1
       t1 = omp_get_wtime()
       call balsara_factor(n, h, u, divv, curlv, gamma, bal)
-      call hydro_forces(t, n, vel, rho, u, omega, alpha, bal, act, gamma, acc_pressure, &
-                        acc_visc, dudt, vsig, e, zeta, acc_grav)
+      call hydro_forces(t, n, pos, mass, h, vel, rho, u, omega, alpha, bal, act, gamma, acc_sph, &
+                        dudt, vsig, e, zeta=zeta, acc_gravity_gradh=acc_grav)
       if (e /= 0 .and. ierr == 0) ierr = e
       seconds(3) = omp_get_wtime() - t1
       seconds(5) = omp_get_wtime() - t0
@@ -256,11 +313,9 @@ contains
       real(c_double), intent(in) :: pos(3, n)
       integer(c_int), intent(out) :: order(n), ierr
       type(tree_t) :: t
-      real(c_double) :: zero(n)
       integer :: e
-      zero = 0.0_c_double
       order = 0
-      call tree_build(t, n, pos, zero, zero, e)
+      call tree_build(t, n, pos, e)
       ierr = e
       if (e == 0) order = t%order
    end subroutine tree_order_eval

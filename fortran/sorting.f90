@@ -1,0 +1,134 @@
+!> sorting: index sorts and in-place permutations of particle arrays.
+!!
+!! sort_index(keys, order): order such that keys(order) ascends (heap sort, O(n log n),
+!! no recursion); integer keys (ParticleIDs, below 2**53) sort exactly as real(dp).
+!! permute(a, order): a(k) <- a(order(k)) for k = 1..size(order), in place through one
+!! scratch array of the size of a (the engine keeps its particle arrays in tree order,
+!! tree.f90, and sorts them back by ParticleID before writing them, particles.f90).
+module sorting
+   use kinds, only: dp, i8
+   implicit none
+   private
+
+   interface sort_index
+      module procedure sort_index_real
+   end interface sort_index
+
+   interface permute
+      module procedure permute_real, permute_vec, permute_int, permute_i8, permute_logical
+   end interface permute
+
+   public :: sort_index, permute
+
+contains
+
+   subroutine sort_index_real(keys, order)
+      real(dp), intent(in) :: keys(:)
+      integer, intent(out) :: order(:)
+      integer :: n, k, tmp, last
+      n = size(keys)
+      order = [(k, k=1, n)]
+      do k = n/2, 1, -1
+         call sift(k, n)
+      end do
+      do last = n, 2, -1
+         tmp = order(1); order(1) = order(last); order(last) = tmp
+         call sift(1, last - 1)
+      end do
+   contains
+      subroutine sift(start, finish)
+         integer, intent(in) :: start, finish
+         integer :: root, child
+         root = start
+         do
+            child = 2*root
+            if (child > finish) exit
+            if (child < finish) then
+               if (keys(order(child + 1)) > keys(order(child))) child = child + 1
+            end if
+            if (keys(order(root)) >= keys(order(child))) exit
+            tmp = order(root); order(root) = order(child); order(child) = tmp
+            root = child
+         end do
+      end subroutine sift
+   end subroutine sort_index_real
+
+   subroutine permute_real(a, order)
+      real(dp), intent(inout) :: a(:)
+      integer, intent(in) :: order(:)
+      real(dp), allocatable :: tmp(:)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(n))
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         tmp(k) = a(order(k))
+      end do
+      !$omp end parallel do
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         a(k) = tmp(k)
+      end do
+      !$omp end parallel do
+   end subroutine permute_real
+
+   !> columns of a (m, n) array
+   subroutine permute_vec(a, order)
+      real(dp), intent(inout) :: a(:, :)
+      integer, intent(in) :: order(:)
+      real(dp), allocatable :: tmp(:, :)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(size(a, 1), n))
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         tmp(:, k) = a(:, order(k))
+      end do
+      !$omp end parallel do
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         a(:, k) = tmp(:, k)
+      end do
+      !$omp end parallel do
+   end subroutine permute_vec
+
+   subroutine permute_int(a, order)
+      integer, intent(inout) :: a(:)
+      integer, intent(in) :: order(:)
+      integer, allocatable :: tmp(:)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(n))
+      do k = 1, n
+         tmp(k) = a(order(k))
+      end do
+      a(1:n) = tmp
+   end subroutine permute_int
+
+   subroutine permute_i8(a, order)
+      integer(i8), intent(inout) :: a(:)
+      integer, intent(in) :: order(:)
+      integer(i8), allocatable :: tmp(:)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(n))
+      do k = 1, n
+         tmp(k) = a(order(k))
+      end do
+      a(1:n) = tmp
+   end subroutine permute_i8
+
+   subroutine permute_logical(a, order)
+      logical, intent(inout) :: a(:)
+      integer, intent(in) :: order(:)
+      logical, allocatable :: tmp(:)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(n))
+      do k = 1, n
+         tmp(k) = a(order(k))
+      end do
+      a(1:n) = tmp
+   end subroutine permute_logical
+
+end module sorting

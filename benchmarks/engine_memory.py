@@ -1,0 +1,57 @@
+"""Memory per particle of the whole engine: the peak resident set of ./tdek runs of the
+SPH relaxation scene (self-gravity, density, hydro, block timesteps, outputs and a
+checkpoint) at two particle numbers; the difference over the difference in N is the
+memory each particle costs, free of the fixed part (libraries, HDF5, buffers).
+
+    ./tdek python benchmarks/engine_memory.py [--n 20000 100000]
+
+Peak RSS from /usr/bin/time -f %M (kB). Prints a table and the per-particle figure.
+"""
+
+import argparse
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import markdown_table, placed_star  # noqa: E402
+
+from pytdek.engine import engine_path  # noqa: E402
+
+T_DYN_S = (6.957e10**3 / (6.67430e-8 * 1.98847e33)) ** 0.5  # solar star
+
+
+def peak_rss_kb(workdir: Path, n: int) -> tuple[int, float]:
+    star_file = placed_star(workdir / f"placed_{n}.h5", n)
+    out = workdir / f"out_{n}"
+    t_end = 0.02 * T_DYN_S
+    nml = workdir / f"run_{n}.nml"
+    nml.write_text(f"&run scene = 'relax' output_dir = '{out}' t_end = {t_end} t_unit = 's'\n"
+                   f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
+                   f"&star ic_file = '{star_file}' /\n&relax damping = 1.0 ekin_stop = 0.0 /\n")
+    p = subprocess.run(["/usr/bin/time", "-f", "%M %e", str(engine_path()), str(nml)],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr)
+    kb, wall = p.stderr.strip().splitlines()[-1].split()
+    return int(kb), float(wall)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs=2, default=[20000, 100000])
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = []
+        for n in args.n:
+            kb, wall = peak_rss_kb(Path(tmp), n)
+            rows.append([n, kb, f"{kb * 1024 / n:.0f}", f"{wall:.1f}"])
+    (n0, kb0), (n1, kb1) = [(r[0], r[1]) for r in rows]
+    print(markdown_table(["N", "peak RSS (kB)", "RSS / N (B)", "wall (s)"], rows))
+    print(f"memory per particle (peak RSS difference / N difference): "
+          f"{(kb1 - kb0) * 1024 / (n1 - n0):.0f} B")
+
+
+if __name__ == "__main__":
+    main()

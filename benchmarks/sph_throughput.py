@@ -24,6 +24,8 @@ import sys
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+#: the tree's leaf size (0: the engine's default, 16); 8 to 32 measured within noise
+LEAF_SIZE = 0
 
 # arrays (doubles per particle) that one evaluation reads or writes:
 # pos 3, vel 3, mass, u, alpha, h, rho, omega, div v, curl v, zeta, Balsara f,
@@ -59,7 +61,7 @@ def worker(n, reps):
 
     def evaluate(hh):
         out = _tdek.bind_sph.sph_step_eval(pos_f, vel_f, m, u, alpha, 5.0 / 3.0, sph.ETA,
-                                           1e-4, gravity.THETA, hh)
+                                           1e-4, gravity.THETA, hh, LEAF_SIZE)
         *_, order, seconds, tree_bytes, ierr = out
         if ierr != 0:
             raise RuntimeError(f"sph_step_eval ierr={ierr}")

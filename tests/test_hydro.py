@@ -162,7 +162,7 @@ def test_step_evaluation_equals_its_parts():
                            for a in (pos, vel, m, u, alpha))
     hs = np.zeros(n)
     rho, omega, acc, ag, pot, dudt, vsig, order, seconds, tree_bytes, ierr = \
-        _tdek.bind_sph.sph_step_eval(ps, vs, ms, us, als, GAMMA, sph.ETA, 1e-10, 0.5, hs)
+        _tdek.bind_sph.sph_step_eval(ps, vs, ms, us, als, GAMMA, sph.ETA, 1e-10, 0.5, hs, 0)
     assert ierr == 0 and tree_bytes > 0 and np.all(seconds >= 0)
     k = order - 1
     np.testing.assert_array_equal(np.sort(k), np.arange(n))

@@ -253,11 +253,12 @@ contains
    !! place: pos, vel, mass, u, alpha and h come back in tree order, order(k) being the
    !! index before the call of the particle now at k, and every output is in that order.
    !! acc_sph: pressure + viscosity. seconds(5): tree (build and sort), density, hydro,
-   !! gravity, total; tree_bytes: memory held by the tree. ierr as the parts (first non-zero).
-   subroutine sph_step_eval(n, pos, vel, mass, u, alpha, gamma, eta, tol, theta, h, rho, &
+   !! gravity, total; tree_bytes: memory held by the tree. leaf_size: of the tree (0: the
+   !! engine's default). ierr as the parts (first non-zero).
+   subroutine sph_step_eval(n, pos, vel, mass, u, alpha, gamma, eta, tol, theta, h, leaf_size, rho, &
                             omega, acc_sph, acc_grav, pot, dudt, vsig, order, &
                             seconds, tree_bytes, ierr)
-      integer(c_int), intent(in) :: n
+      integer(c_int), intent(in) :: n, leaf_size
       real(c_double), intent(inout) :: pos(3, n), vel(3, n), mass(n), u(n), alpha(n)
       real(c_double), intent(in) :: gamma, eta, tol, theta
       real(c_double), intent(inout) :: h(n)
@@ -278,7 +279,11 @@ contains
       act = .true.
       t0 = omp_get_wtime()
       h = max(h, 0.0_c_double)
-      call tree_build_sorted(t, n, pos, mass, h, e)
+      if (leaf_size > 0) then
+         call tree_build_sorted(t, n, pos, mass, h, e, leaf_size)
+      else
+         call tree_build_sorted(t, n, pos, mass, h, e)
+      end if
       if (e /= 0) then
          ierr = 3
          return

@@ -39,8 +39,9 @@ module sph_evolve
    implicit none
    private
 
-   !> neighbours' levels may differ by at most this many (a factor 4 in dt)
-   integer, parameter :: limiter_levels = 2
+   !> neighbours' levels may differ by at most this many (a factor 2 in dt; 2 levels let a
+   !! strong blast outrun the wake-up: docs/decisions/integrator.md)
+   integer, parameter :: limiter_levels = 1
    !> at most this fraction of particles active: refresh the tree instead of rebuilding
    real(dp), parameter :: rebuild_fraction = 0.05_dp
    integer, parameter :: max_neighbours_limiter = 4096
@@ -216,12 +217,15 @@ contains
             return
          end if
 
-         call timer_start(timer, part_timestep)
          if (cfg%global_timestep) then
             parts%level(1:parts%n) = maxval(parts%level(1:parts%n))
          else if (cfg%limiter .and. .not. final_substep) then
+            ! the limiter's neighbour search (the SPH sums find theirs inside density/hydro)
+            call timer_start(timer, part_neighbours)
             call limit_neighbour_levels(cfg, parts, t, tick, tick_dt)
+            call timer_stop(timer, part_neighbours)
          end if
+         call timer_start(timer, part_timestep)
          if (.not. final_substep) then
             !$omp parallel do schedule(static)
             do k = 1, parts%n

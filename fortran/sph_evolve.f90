@@ -29,7 +29,7 @@ module sph_evolve
    use spacetime, only: acceleration_fn, bh_radius, light_cone_timestep
    use integrator, only: implicit_kick
    use timestep, only: ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
-   use tree, only: tree_t, tree_build, tree_refresh, tree_neighbours
+   use tree, only: tree_t, tree_build, tree_refresh, tree_gather_leaves
    use density, only: density_solve, density_tol_default, density_err_unconverged
    use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, alpha_min_default, alpha_max_default, &
                     alpha_decay_default, cullen_dehnen_alpha, viscosity_cullen_dehnen, viscosity_alpha_max
@@ -44,7 +44,6 @@ module sph_evolve
    integer, parameter :: limiter_levels = 1
    !> at most this fraction of particles active: refresh the tree instead of rebuilding
    real(dp), parameter :: rebuild_fraction = 0.05_dp
-   integer, parameter :: max_neighbours_limiter = 4096
    !> div v of each particle before the density solve of the current substep (for an active
    !! particle: at the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen
    !! switch; grown only when the particle count grows
@@ -573,38 +572,54 @@ contains
 
    !> Saitoh & Makino (2009): no particle more than limiter_levels coarser than an active
    !! neighbour; a particle in the middle of a long step is woken up (its step shortened,
-   !! the opening half kick corrected)
+   !! the opening half kick corrected). Neighbours are found leaf by leaf, as in the
+   !! density solve: the leaves near a leaf's active particles are gathered once.
    subroutine limit_neighbour_levels(cfg, parts, t, tick, tick_dt)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
       type(tree_t), intent(in) :: t
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
-      integer, allocatable :: wake(:), list(:)
-      integer :: k, j, m, nfound, e, target_level, new_level
+      integer, allocatable :: wake(:), leaves(:)
+      integer :: k, j, il, jl, leaf, i, nl, e, target_level, new_level
       integer(i8) :: s_old, s_new
-      real(dp) :: dv(3)
+      real(dp) :: dv(3), radius, r2, d(3), g(3)
       allocate (wake(parts%n))
       wake = -1
-      !$omp parallel private(list, nfound, e, m, j, target_level)
-      allocate (list(max_neighbours_limiter))
-      !$omp do schedule(dynamic, 64)
-      do k = 1, parts%n
-         if (.not. parts%active(k)) cycle
-         target_level = parts%level(k) - limiter_levels
-         if (target_level <= 0) cycle
-         call tree_neighbours(t, parts%pos(:, 1:parts%n), parts%pos(:, k), kernel_radius*parts%h(k), &
-                              max_neighbours_limiter, list, nfound, e)
-         do m = 1, min(nfound, max_neighbours_limiter)
-            j = list(m)
-            if (parts%level(j) < target_level) then
-               !$omp atomic
-               wake(j) = max(wake(j), target_level)
-            end if
+      !$omp parallel private(leaves, leaf, radius, nl, e, k, target_level, r2, jl, i, g, j, d)
+      allocate (leaves(t%nleaf))
+      !$omp do schedule(dynamic, 4)
+      do il = 1, t%nleaf
+         leaf = t%leaves(il)
+         radius = 0.0_dp
+         do k = t%first(leaf), t%last(leaf)
+            if (parts%active(k) .and. parts%level(k) - limiter_levels > 0) &
+               radius = max(radius, kernel_radius*parts%h(k))
+         end do
+         if (.not. (radius > 0.0_dp)) cycle
+         call tree_gather_leaves(t, leaf, radius, .false., size(leaves), leaves, nl, e)
+         do k = t%first(leaf), t%last(leaf)
+            if (.not. parts%active(k)) cycle
+            target_level = parts%level(k) - limiter_levels
+            if (target_level <= 0) cycle
+            r2 = (kernel_radius*parts%h(k))**2
+            do jl = 1, nl
+               i = leaves(jl)
+               g = max(0.0_dp, t%lo(:, i) - parts%pos(:, k), parts%pos(:, k) - t%hi(:, i))
+               if (g(1)*g(1) + g(2)*g(2) + g(3)*g(3) >= r2) cycle
+               do j = t%first(i), t%last(i)
+                  if (parts%level(j) >= target_level) cycle
+                  d = parts%pos(:, j) - parts%pos(:, k)
+                  if (d(1)*d(1) + d(2)*d(2) + d(3)*d(3) < r2) then
+                     !$omp atomic
+                     wake(j) = max(wake(j), target_level)
+                  end if
+               end do
+            end do
          end do
       end do
       !$omp end do
-      deallocate (list)
+      deallocate (leaves)
       !$omp end parallel
       do j = 1, parts%n
          if (wake(j) < 0 .or. parts%remove(j)) cycle

@@ -17,7 +17,6 @@ the repetitions.
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 
@@ -39,8 +38,9 @@ HYDRO_SCRATCH_DOUBLES = 4
 PERMUTE_SCRATCH_DOUBLES = 3
 # the engine's persistent particle state (fortran/particles.f90
 # particles_bytes_per_particle, SPH scenes): 41 doubles, ID and t_start 8 B each,
-# level, remove and active flags 4 B each
-ENGINE_STATE_BYTES = 8 * 41 + 8 + 8 + 4 + 4 + 4
+# level, remove and active flags 4 B each; plus div v at the step start (Cullen & Dehnen
+# switch, fortran/sph_evolve.f90 divv_start) 8 B
+ENGINE_STATE_BYTES = 8 * 41 + 8 + 8 + 4 + 4 + 4 + 8
 
 
 def worker(n, reps):
@@ -67,9 +67,7 @@ def worker(n, reps):
             raise RuntimeError(f"sph_step_eval ierr={ierr}")
         return order - 1, seconds, tree_bytes
 
-    # untimed: into tree order (h follows the particles, through the returned order); the
-    # RSS growth from here covers the outputs, the tree and the scratch arrays
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # untimed: into tree order (h follows the particles, through the returned order)
     hh = h.copy()
     evaluate(hh)
     h = hh.copy()
@@ -79,11 +77,9 @@ def worker(n, reps):
         order, seconds, tree_bytes = evaluate(hh)
         h = h[order]
         rows.append(np.asarray(seconds) / n * 1e6)
-    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     rows = np.array(rows)
     return dict(threads=os.environ.get("OMP_NUM_THREADS"), best=rows.min(0).tolist(),
-                median=np.median(rows, 0).tolist(), tree_bytes=tree_bytes / n,
-                rss_growth_bytes=(rss1 - rss0) * 1024.0 / n)
+                median=np.median(rows, 0).tolist(), tree_bytes=tree_bytes / n)
 
 
 def main():
@@ -118,11 +114,11 @@ def main():
     scratch_b = max(HYDRO_SCRATCH_DOUBLES, PERMUTE_SCRATCH_DOUBLES) * 8
     print(f"memory per particle (evaluation): state arrays {state_b} B + tree {tree_b:.0f} B + "
           f"scratch {scratch_b} B (transient: hydro factors, or the permutation after a build) "
-          f"= {state_b + tree_b + scratch_b:.0f} B; measured peak RSS growth during the "
-          f"evaluations {results[1]['rss_growth_bytes']:.0f} B")
+          f"= {state_b + tree_b + scratch_b:.0f} B")
     print(f"memory per particle (engine, SPH scenes with block steps and the black hole): "
           f"state {ENGINE_STATE_BYTES} B + tree {tree_b:.0f} B + scratch {scratch_b} B "
-          f"= {ENGINE_STATE_BYTES + tree_b + scratch_b:.0f} B")
+          f"= {ENGINE_STATE_BYTES + tree_b + scratch_b:.0f} B by count (measured from the "
+          f"engine's peak RSS: benchmarks/engine_memory.py)")
 
 
 if __name__ == "__main__":

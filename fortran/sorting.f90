@@ -92,43 +92,24 @@ contains
       !$omp end parallel do
    end subroutine permute_vec
 
+   ! the integer and logical arrays (IDs, levels, flags): a(order) is formed whole
+   ! before the assignment (through a compiler temporary)
    subroutine permute_int(a, order)
       integer, intent(inout) :: a(:)
       integer, intent(in) :: order(:)
-      integer, allocatable :: tmp(:)
-      integer :: k, n
-      n = size(order)
-      allocate (tmp(n))
-      do k = 1, n
-         tmp(k) = a(order(k))
-      end do
-      a(1:n) = tmp
+      a(1:size(order)) = a(order)
    end subroutine permute_int
 
    subroutine permute_i8(a, order)
       integer(i8), intent(inout) :: a(:)
       integer, intent(in) :: order(:)
-      integer(i8), allocatable :: tmp(:)
-      integer :: k, n
-      n = size(order)
-      allocate (tmp(n))
-      do k = 1, n
-         tmp(k) = a(order(k))
-      end do
-      a(1:n) = tmp
+      a(1:size(order)) = a(order)
    end subroutine permute_i8
 
    subroutine permute_logical(a, order)
       logical, intent(inout) :: a(:)
       integer, intent(in) :: order(:)
-      logical, allocatable :: tmp(:)
-      integer :: k, n
-      n = size(order)
-      allocate (tmp(n))
-      do k = 1, n
-         tmp(k) = a(order(k))
-      end do
-      a(1:n) = tmp
+      a(1:size(order)) = a(order)
    end subroutine permute_logical
 
 end module sorting

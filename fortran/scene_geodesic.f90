@@ -6,7 +6,7 @@
 module scene_geodesic
    use kinds, only: dp, i8
    use params, only: params_t, params_write, msg_len
-   use particles, only: particles_t
+   use particles, only: particles_t, particles_sort_by_id
    use spacetime, only: acceleration_fn, select_acceleration, bh_radius, coords_names
    use integrator, only: kdk_step, kdk4_step
    use timestep, only: ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
@@ -47,6 +47,9 @@ contains
          msg = 'particles.ic_file = '''//trim(p%particles_ic_file)//''': holds no particles'
          return
       end if
+      ! files list the particles by ParticleID, as in the SPH scenes (the order of the
+      ! particles never changes after this: removal keeps it)
+      call particles_sort_by_id(parts)
       call select_acceleration(p%coords, accel)
       do k = 1, parts%n
          call accel(p%spin, parts%pos(:, k), parts%vel(:, k), zero_force, parts%acc(:, k), parts%lorentz(k))

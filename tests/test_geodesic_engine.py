@@ -173,3 +173,24 @@ def test_sigterm_writes_checkpoint_and_restart_completes(tmp_path):
     result = run_engine_nml(tmp_path, namelist(**groups))
     assert result.returncode == 0, result.stderr
     assert len(list((tmp_path / "out").glob("snap_[0-9]*.h5"))) == n_snaps + 1
+
+
+def test_snapshots_list_particles_by_id(tmp_path):
+    """IDs given out of order: every snapshot lists the particles by ascending ParticleID,
+    each with its own orbit (circular orbits at r = 10, 20, 30 keep their radii)."""
+    radii = np.array([30.0, 10.0, 20.0])
+    pos = np.c_[radii, np.zeros(3), np.zeros(3)]
+    vel = np.c_[np.zeros(3), 1.0 / np.sqrt(radii), np.zeros(3)]   # Schwarzschild: Omega = r^-3/2
+    write_test_particles(tmp_path / "tp.h5", pos, vel, ids=[7, 3, 5])
+    groups = {
+        "run": {"scene": "geodesic", "output_dir": str(tmp_path / "out"), "t_end": 50.0, "t_unit": "M",
+                "dt_output": 25.0, "dt_checkpoint": 50.0},
+        "blackhole": {"spin": 0.0, "coords": "BL"},
+        "particles": {"ic_file": str(tmp_path / "tp.h5")},
+    }
+    result = run_engine_nml(tmp_path, namelist(**groups))
+    assert result.returncode == 0, result.stderr
+    for path in snapshots(tmp_path / "out"):
+        _, f = read_snapshot_fields(path)
+        assert list(f["ParticleIDs"]) == [3, 5, 7]
+        np.testing.assert_allclose(np.linalg.norm(f["Coordinates"], axis=1), [10.0, 20.0, 30.0], rtol=1e-8)

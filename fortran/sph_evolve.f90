@@ -567,7 +567,6 @@ contains
          msg = 'hydro forces: neighbour buffer overflow or invalid input'
          return
       end if
-
    end subroutine evaluate_forces
 
    !> Saitoh & Makino (2009): no particle more than limiter_levels coarser than an active

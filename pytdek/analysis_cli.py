@@ -162,8 +162,9 @@ def compare(output_dirs, out_png) -> int:
             return 2
         runs.append({"label": s["run"], "t_days": t, "mdot": mdot,
                      "delta_E_over_E_ref": s["delta_E_over_E_ref"]})
-        print(f"  {s['run']:<36} Delta E/E_ref = {s['delta_E_over_E_ref']:.3f}, "
-              f"peak Mdot = {s['mdot_peak_msun_per_yr']:.3g} Msun/yr at {s['t_peak_days']} d")
+        peak = ("no returning mass" if s["t_peak_days"] is None else
+                f"{s['mdot_peak_msun_per_yr']:.3g} Msun/yr at {s['t_peak_days']:.1f} d")
+        print(f"  {s['run']:<36} Delta E/E_ref = {s['delta_E_over_E_ref']:.3f}, peak Mdot = {peak}")
     plots.plot_compare(runs, out_png)
     print(f"  comparison plot {out_png}")
     return 0

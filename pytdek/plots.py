@@ -214,11 +214,14 @@ def plot_trajectory(traj, out_png, unit_length_cm=None, title=""):
                 label="core (N$_c$ particles initially nearest the CM)")
         ax.annotate("start", (cm[0, 0], cm[0, j]), textcoords="offset points", xytext=(5, 5), fontsize=8)
         _mark_hole(ax, traj["r_horizon"], r_t, label=(j == 1))
-        ax.set_xlim(lo[0], hi[0])
         if j == 1:
-            ax.set_ylim(lo[1], hi[1])
+            # equal aspect: the box [lo, hi] is the least that is shown, and one side is
+            # widened to fit (fixed limits on both axes would make matplotlib drop one)
+            ax.update_datalim([[lo[0], lo[1]], [hi[0], hi[1]]])
             ax.set_aspect("equal", adjustable="datalim")
+            ax.autoscale_view(tight=True)
         else:
+            ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[2], hi[2])
         ax.set_xlabel(r"$x$ [$r_g$]")
         ax.set_ylabel(rf"${name}$ [$r_g$]")

@@ -313,11 +313,8 @@ contains
    pure function viscosity_switch_from_name(name) result(id)
       character(len=*), intent(in) :: name
       integer :: id
-      integer :: k
-      id = 0
-      do k = 1, size(viscosity_switch_names)
-         if (trim(name) == trim(viscosity_switch_names(k))) id = k
-      end do
+      ! character comparison pads with blanks: trailing spaces do not matter; 0 if absent
+      id = findloc(viscosity_switch_names, name, dim=1)
    end function viscosity_switch_from_name
 
    !> Balsara (1995) limiter f = |div v|/(|div v| + |curl v| + eps c/h) (all particles)

@@ -35,11 +35,8 @@ contains
    pure function coords_from_name(name) result(coords)
       character(len=*), intent(in) :: name
       integer :: coords
-      integer :: k
-      coords = 0
-      do k = 1, size(coords_names)
-         if (trim(name) == trim(coords_names(k))) coords = k
-      end do
+      ! character comparison pads with blanks: trailing spaces do not matter; 0 if absent
+      coords = findloc(coords_names, name, dim=1)
    end function coords_from_name
 
    subroutine select_acceleration(coords, accel)

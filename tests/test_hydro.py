@@ -37,7 +37,8 @@ def brute_force(pos, vel, m, h, rho, u, omega, alpha, balsara):
     acc_v = -np.einsum("ab,abk->ak", m[None, :] * pi * fbar, e)
     dudt = dudt + 0.5 * np.sum(m[None, :] * pi * w * fbar, axis=1)
     inside = r < 2.0 * np.maximum(h[:, None], h[None, :])
-    vsig = np.maximum(c, np.max(np.where(inside, vs, 0.0), axis=1))
+    vs_dt = np.maximum(c[:, None], c[None, :]) - 2.0 * np.minimum(w, 0.0)
+    vsig = np.maximum(c, np.max(np.where(inside, vs_dt, 0.0), axis=1))
     return acc_p, acc_v, dudt, vsig
 
 

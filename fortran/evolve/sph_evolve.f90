@@ -22,7 +22,7 @@
 !!
 !! Timestep criteria: Courant C h / v_sig, force eta (h/|a|)^(1/2), orbital eta_o (r^3/M)^(1/2)
 !! near the hole; a step lengthens by at most one level at a time, and the limiter keeps
-!! neighbours within limiter_levels levels (Saitoh & Makino 2009), waking particles up.
+!! neighbours within &numerics limiter_levels levels (Saitoh & Makino 2009), waking particles up.
 module sph_evolve
    use kinds, only: dp, i8
    use particles, only: particles_t, particles_permute, particles_compact
@@ -45,9 +45,6 @@ module sph_evolve
    implicit none
    private
 
-   !> neighbours' levels may differ by at most this many (a factor 2 in dt; 2 levels let a
-   !! strong blast outrun the wake-up: docs/decisions/integrator.md)
-   integer, parameter :: limiter_levels = 1
    !> at most this fraction of particles active: refresh the tree instead of rebuilding
    real(dp), parameter :: rebuild_fraction = 0.05_dp
    !> a particle whose step fails inside capture_factor r_acc is accreted (docs/decisions/accretion.md)
@@ -602,7 +599,14 @@ contains
       real(dp) :: dt, amag
       dt = huge(1.0_dp)
       if (parts%vsig(k) > 0.0_dp) dt = cfg%timestep%courant*parts%h(k)/parts%vsig(k)
-      amag = norm2(parts%acc(:, k))
+      ! the force criterion takes the star's own forces (pressure, viscosity, self-gravity):
+      ! the hole's pull is nearly uniform over a kernel and is resolved by the orbital
+      ! criterion below, as Phantom's external forces (docs/decisions/timestep-criteria.md)
+      if (cfg%has_bh) then
+         amag = norm2(parts%acc_sph(:, k) + parts%acc_grav(:, k))
+      else
+         amag = norm2(parts%acc(:, k))
+      end if
       if (amag > 0.0_dp) dt = min(dt, cfg%timestep%eta_force*sqrt(parts%h(k)/amag))
       ! the Kerr radial coordinate r, not |x| (|x|^2 = r^2 + a^2 sin^2 theta), as the geodesic scene
       if (cfg%has_bh) dt = min(dt, orbital_timestep(cfg%timestep%eta_orbit, cfg%st%radius(parts%pos(:, k))))
@@ -761,14 +765,14 @@ contains
          call tree_leaf_info(t, il, first, last, lo, hi, hmax)
          radius = 0.0_dp
          do k = first, last
-            if (parts%active(k) .and. parts%level(k) - limiter_levels > 0) &
+            if (parts%active(k) .and. parts%level(k) - cfg%timestep%limiter_levels > 0) &
                radius = max(radius, kernel_radius*parts%h(k))
          end do
          if (.not. (radius > 0.0_dp)) cycle
          call tree_walk(t, lo, hi, radius, .false., leaves)
          do k = first, last
             if (.not. parts%active(k)) cycle
-            target_level = parts%level(k) - limiter_levels
+            target_level = parts%level(k) - cfg%timestep%limiter_levels
             if (target_level <= 0) cycle
             r2 = (kernel_radius*parts%h(k))**2
             call tree_nodes_near(leaves, parts%pos(:, k), kernel_radius*parts%h(k), .false., sub, ns)

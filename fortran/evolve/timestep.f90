@@ -16,6 +16,7 @@ module timestep
       real(dp) :: courant = 0.3_dp
       real(dp) :: eta_force = 0.3_dp
       integer :: max_level = 40
+      integer :: limiter_levels = 1    !< neighbours' levels differ by at most this (Saitoh & Makino 2009)
       logical :: global_timestep = .false.
    end type timestep_options_t
    public :: timestep_options_register
@@ -33,6 +34,10 @@ contains
                         gt='0', le='1')
       call reg%add_int('numerics', 'max_level', o%max_level, '40', &
                        'deepest block-timestep level: dt >= dt_output / 2^max_level', ge='1', le='60')
+      call reg%add_int('numerics', 'limiter_levels', o%limiter_levels, '1', &
+                       'timestep limiter: no SPH neighbour of an active particle more than this many levels '// &
+                       '(factors of 2 in dt) coarser (Saitoh & Makino 2009); docs/decisions/integrator.md', &
+                       ge='1', le='8')
       call reg%add_logical('numerics', 'global_timestep', o%global_timestep, '.false.', &
                            'put every SPH particle on the smallest step (for comparisons with individual steps)')
    end subroutine timestep_options_register

@@ -25,7 +25,12 @@
 !! plus viscosity, or the pressure part alone when the optional acc_visc is given for the
 !! viscous part (tests); dudt the total (pressure + shock heating). All particle arrays are
 !! in tree order (tree.f90).
-!! vsig_a = max_b (c_a + c_b - 3 min(w_ab, 0)) (at least c_a) for dt = C h / vsig.
+!! The viscosity's signal speed is the pair's v_ab = c_a + c_b - 3 min(w_ab, 0) (Monaghan 1997).
+!! The timestep's (output vsig) is the largest one-sided speed over the neighbours,
+!!   vsig_a = max(c_a, max_b [max(c_a, c_b) - 2 min(w_ab, 0)]),  dt = C h_a / vsig_a,
+!! the convention of Phantom (Price et al. 2018, eq. 73 with alpha = 1, beta = 2), on which
+!! published Courant factors (0.3) are set: c_a + c_b would halve every hydro step for
+!! nothing (docs/decisions/timestep-criteria.md).
 !!
 !! Self-gravity with adaptive softening (optional arguments zeta, acc_gravity_gradh): the
 !! term that makes the softened gravity conserve energy when h varies (Price & Monaghan
@@ -74,6 +79,8 @@ module hydro
    real(dp), parameter, public :: viscosity_alpha_max(2) = [1.0_dp, alpha_max_default]
    !> the 3 in v_sig = c_a + c_b - 3 w (Monaghan 1997, Springel 2005)
    real(dp), parameter :: vsig_beta = 3.0_dp
+   !> the 2 in the timestep's signal speed max(c_a, c_b) - 2 w (Phantom's beta^AV)
+   real(dp), parameter :: vsig_dt_beta = 2.0_dp
    !> eps in the Balsara factor's denominator, eps c/h, against 0/0
    real(dp), parameter :: balsara_eps = 1.0e-4_dp
 
@@ -222,7 +229,7 @@ contains
                ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
                du = du + aa*mass(k)*w*fa
                vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
-               vmax = max(vmax, vs)
+               vmax = max(vmax, max(ca, aux(2, k)) - vsig_dt_beta*min(w, 0.0_dp))
                if (w < 0.0_dp) then
                   pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + rho(k)))
                   fbar = 0.5_dp*(fa + fb)

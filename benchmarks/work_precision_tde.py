@@ -54,10 +54,12 @@ from pytdek.snapshot import load, snapshot_paths  # noqa: E402
 
 BH_MASS_MSUN = 1.0e6
 R0_RT = 5.0
-#: snapshots over the window (the energy error is the largest over them)
-N_OUTPUTS = 12
-#: evolution.csv rows per output (the centre-of-mass path through pericentre)
-ROWS_PER_OUTPUT = 40
+#: snapshots over the window (the energy error is also given as the largest over them); every
+#: output is a synchronisation point of all particles, so they must be rarer than the longest
+#: steps (about 70 GM/c^3 at r0 here) not to shorten them: 24 give 150-180 GM/c^3
+N_OUTPUTS = 24
+#: evolution.csv rows per output: each row is a synchronisation point too, so 1
+ROWS_PER_OUTPUT = 1
 
 #: one &numerics change per setting; 'reference' is every tightest value together
 SETTINGS = {
@@ -73,10 +75,12 @@ SETTINGS = {
     "theta_open=0.7": {"theta_open": 0.7},
     "kick_tolerance=1e-8": {"kick_tolerance": 1.0e-8},
     "eta_orbit=0.01": {"eta_orbit": 0.01},
+    "eta_orbit=0.014": {"eta_orbit": 0.014},
+    "courant=0.4,eta_orbit=0.01": {"courant": 0.4, "eta_orbit": 0.01},
     "eta_orbit=0.04": {"eta_orbit": 0.04},
     "courant=0.4,eta_force=0.4": {"courant": 0.4, "eta_force": 0.4},
-    "reference": {"courant": 0.1, "eta_force": 0.1, "theta_open": 0.3, "kick_tolerance": 1.0e-13,
-                  "eta_orbit": 0.005},
+    "reference": {"courant": 0.15, "eta_force": 0.15, "theta_open": 0.3, "kick_tolerance": 1.0e-13,
+                  "eta_orbit": 0.01},
 }
 
 COLUMNS = ["engine", "n", "beta", "coords", "setting", "wall_s", "updates_per_particle", "energy_error",
@@ -184,12 +188,14 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     cases = sorted({(r["n"], r["beta"], r["coords"]) for r in rows})
-    measures = [("energy_error", "energy error |ΔE_tot/E_star|"), ("cm_peri_rp", "CM − geodesic at pericentre / r_p"),
+    measures = [("energy_error", "energy error |ΔE_tot/E_star| at t_back (Newtonian)"), ("cm_peri_rp", "CM − geodesic at pericentre / r_p"),
                 ("delta_e_error", "|ΔE/E_ref − reference| / reference")]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     markers = "osD^v<>p"
     for (ax, (key, title)) in zip(axes, measures):
         for ic, case in enumerate(cases):
+            if key == "energy_error" and case[2] != "newtonian":
+                continue    # not a constant of the KS equations (module docstring)
             sel = [r for r in rows if (r["n"], r["beta"], r["coords"]) == case and r["setting"] != "reference"
                    and np.isfinite(r[key]) and r[key] > 0]
             if not sel:
@@ -199,6 +205,8 @@ def plot(rows: list[dict], path: Path) -> None:
                     "k" if r["engine"] != "tdek" else f"C{ic % 3}")
                 ax.loglog(r["updates_per_particle"], r[key], markers[ic % len(markers)], color=colour,
                           ms=8 if r["setting"] == "default" else 5, alpha=0.85)
+                if r["engine"] == "tdek" and r["setting"] != "default":
+                    ax.annotate(r["setting"], (r["updates_per_particle"], r[key]), fontsize=5, alpha=0.7)
             ax.plot([], [], markers[ic % len(markers)], color=f"C{ic % 3}",
                     label=f"N = {case[0]:g}, β = {case[1]:g}, {case[2]}")
         ax.set_xlabel("particle updates per particle")

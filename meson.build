@@ -53,6 +53,7 @@ engine_sources = files(
   'fortran/evolve/timestep.f90',
   'fortran/evolve/integrator.f90',
   'fortran/evolve/accretion.f90',
+  'fortran/evolve/energy_freeze.f90',
   'fortran/evolve/sph_evolve.f90',
   'fortran/io/params.f90',
   'fortran/io/io_hdf5.f90',

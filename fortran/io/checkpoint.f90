@@ -28,10 +28,14 @@ module checkpoint
       integer :: sync_index = 0              !< synchronisation intervals completed
       integer(i8) :: steps = 0
       integer(i8) :: particle_updates = 0
+      !> what the scene carries across a restart (scene_t%memory_pack), if anything
+      real(dp), allocatable :: scene_memory(:)
    end type run_state_t
 
    !> the names of checkpoint files, checkpoint_NNNN.h5 with NNNN the synchronisation index
    character(len=*), parameter :: prefix = 'checkpoint_', suffix = '.h5'
+   !> the dataset of run_state_t%scene_memory in the group 'Checkpoint'
+   character(len=*), parameter :: scene_memory_name = 'SceneMemory'
 
    public :: checkpoint_write, checkpoint_read
 
@@ -86,6 +90,13 @@ contains
             ierr = max(ierr, abs(status))
             call h5_dset_write(group, 'AccretedTimes', record%times(1:record%n), '', '', status)
             ierr = max(ierr, abs(status))
+         end if
+         if (allocated(state%scene_memory)) then
+            if (size(state%scene_memory) > 0) then
+               call h5_dset_write(group, scene_memory_name, state%scene_memory, '', &
+                                  'what the scene carries across a restart (e.g. the freeze test''s history)', status)
+               ierr = max(ierr, abs(status))
+            end if
          end if
          call h5_group_close(group, status)
       end if
@@ -177,6 +188,9 @@ contains
       integer(hid_t) :: file_id, group
       integer :: status, k, n_acc
       integer(i8) :: counters(2)
+      integer(hsize_t) :: dims(2)
+      integer :: rank
+      logical :: is_integer
       integer(i8), allocatable :: ids(:)
       real(dp), allocatable :: masses(:), times(:)
       real(dp) :: time
@@ -227,6 +241,15 @@ contains
          do k = 1, n_acc
             call accretion_append(record, ids(k), masses(k), times(k))
          end do
+      end if
+      if (h5_link_exists(group, scene_memory_name)) then
+         call h5_dset_shape(group, scene_memory_name, rank, dims, is_integer, status)
+         if (status /= 0 .or. rank /= 1 .or. is_integer) then
+            ierr = max(ierr, 1)
+         else
+            allocate (state%scene_memory(dims(1)))
+            call h5_dset_read(group, scene_memory_name, state%scene_memory, status); ierr = max(ierr, abs(status))
+         end if
       end if
       call h5_group_close(group, status)
       call h5_close(file_id, status)

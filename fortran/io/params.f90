@@ -26,6 +26,7 @@ module params
    use hydro_options, only: hydro_options_t, hydro_options_register, hydro_options_validate
    use accretion, only: accretion_options_t, accretion_options_register
    use evolution_log, only: evolution_options_t, evolution_options_register
+   use energy_freeze, only: freeze_options_t, freeze_options_register, freeze_options_validate
    implicit none
    private
 
@@ -47,6 +48,7 @@ module params
    !> every option of a run, grouped by owner, and what follows from them
    type, public :: params_t
       type(run_options_t) :: run
+      type(freeze_options_t) :: freeze
       type(blackhole_options_t) :: blackhole
       type(star_options_t) :: star
       type(orbit_options_t) :: orbit
@@ -74,6 +76,7 @@ contains
       type(option_registry_t), intent(inout) :: reg
       type(params_t), target, intent(inout) :: p
       call run_options_register(reg, p%run)
+      call freeze_options_register(reg, p%freeze)
       call blackhole_options_register(reg, p%blackhole)
       call star_options_register(reg, p%star)
       call orbit_options_register(reg, p%orbit)
@@ -106,6 +109,7 @@ contains
       end if
       call options_check_ranges(reg, ierr, msg)
       call run_options_validate(p%run, ierr, msg)
+      call freeze_options_validate(p%freeze, p%run%scene, p%run%dt_output, ierr, msg)
       call orbit_options_validate(p%orbit, ierr, msg)
       call integrator_options_validate(p%integrator, ierr, msg)
       call hydro_options_validate(p%hydro, ierr, msg)

@@ -47,6 +47,8 @@ module run_loop
       procedure(advance_interface), deferred :: advance
       procedure :: start => scene_start
       procedure :: stop_requested => scene_stop_requested
+      procedure :: memory_pack => scene_memory_pack
+      procedure :: memory_unpack => scene_memory_unpack
       procedure :: finish => scene_finish
    end type scene_t
 
@@ -92,13 +94,32 @@ contains
       msg = ''
    end subroutine scene_start
 
-   !> whether the scene has reached its goal early (checked at every synchronisation point)
-   logical function scene_stop_requested(self, parts, time)
+   !> whether the scene has reached its goal early (checked at every synchronisation point;
+   !! at_output: a snapshot of this time was just written, particles in ID order)
+   logical function scene_stop_requested(self, parts, time, at_output)
       class(scene_t), intent(inout) :: self
       type(particles_t), intent(in) :: parts
       real(dp), intent(in) :: time
+      logical, intent(in) :: at_output
       scene_stop_requested = .false.
    end function scene_stop_requested
+
+   !> what the scene must carry across a restart beyond the particles, for the checkpoint
+   !! (unallocated: nothing, the default)
+   subroutine scene_memory_pack(self, packed)
+      class(scene_t), intent(inout) :: self
+      real(dp), allocatable, intent(out) :: packed(:)
+   end subroutine scene_memory_pack
+
+   !> a restart: what memory_pack stored (unallocated when the checkpoint holds nothing);
+   !! ierr = 2 with msg when it cannot be used
+   subroutine scene_memory_unpack(self, packed, ierr, msg)
+      class(scene_t), intent(inout) :: self
+      real(dp), allocatable, intent(in) :: packed(:)
+      integer, intent(out) :: ierr
+      character(len=*), intent(inout) :: msg
+      ierr = 0
+   end subroutine scene_memory_unpack
 
    !> after the last interval, with the particles in ID order: nothing by default
    subroutine scene_finish(self, parts, output_dir, ierr)
@@ -124,7 +145,7 @@ contains
       character(len=:), allocatable :: dir, options_text
       real(dp) :: t_end, dt_output, dt_checkpoint, dt_row, t_next_output, t_next_checkpoint, t_next_row, t_sync, elapsed
       integer :: k_next, j_next, evo_unit, n_removed, status, signal_now, rows
-      logical :: stop_now
+      logical :: stop_now, at_output
 
       msg = ''
       dir = trim(p%run%output_dir)
@@ -182,14 +203,15 @@ contains
             j_next = j_next + 1
             t_next_row = row_time(j_next)
          end if
-         if (state%time >= t_next_output*(1.0_dp - time_slack) .or. state%time >= t_end*(1.0_dp - end_slack)) then
+         at_output = state%time >= t_next_output*(1.0_dp - time_slack) .or. state%time >= t_end*(1.0_dp - end_slack)
+         if (at_output) then
             call write_output(state%next_output)
             if (ierr /= 0) return
             state%next_output = state%next_output + 1
             k_next = k_next + 1
             t_next_output = scene%t_offset + real(k_next, dp)*dt_output
          end if
-         stop_now = scene%stop_requested(parts, state%time)
+         stop_now = scene%stop_requested(parts, state%time, at_output)
          signal_now = signal_received()
          if (state%time >= t_next_checkpoint*(1.0_dp - time_slack) .or. state%time >= t_end*(1.0_dp - end_slack) &
              .or. stop_now .or. signal_now /= 0) then
@@ -197,6 +219,7 @@ contains
             state%particle_updates = timer%particle_updates
             scene%header%time = state%time
             call particles_sort_by_id(parts)
+            call scene%memory_pack(state%scene_memory)
             call checkpoint_write(dir, scene%header, parts, record, state, options_text, p%run%keep_checkpoints, &
                                   ierr, msg)
             if (ierr /= 0) return
@@ -329,6 +352,8 @@ contains
                   'a new run'
             return
          end if
+         call scene%memory_unpack(state%scene_memory, ierr, msg)
+         if (ierr /= 0) return
          call evolution_truncate(evolution_path, state%time, ierr)
          call evolution_open(evolution_path, evo_unit, .true., ierr)
          if (ierr /= 0) then

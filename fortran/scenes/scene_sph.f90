@@ -6,12 +6,14 @@
 !!   tde    a relaxed star (&star ic_file, any units in its header) scaled to G = c = M_bh = 1,
 !!          placed with its centre of mass on the orbit of orbits.f90 (App. A2 of Tejeda et
 !!          al. 2017) at r0 and evolved with eq. (3.16) (BL, KS) or Newtonian gravity;
-!!          namelist times count from the pericentre passage of that orbit.
+!!          namelist times count from the pericentre passage of that orbit; with
+!!          &run stop_when_frozen it stops once the debris' energy distribution has
+!!          frozen (energy_freeze.f90).
 !!   gas    isolated gas from &particles ic_file in its own code units (G = 1): test
 !!          problems such as Sedov (self_gravity = .false.) and Evrard.
 module scene_sph
    use kinds, only: dp, i8
-   use units, only: unit_system_t, stellar_units, time_unit_seconds
+   use units, only: unit_system_t, stellar_units, time_unit_seconds, rsun_cgs
    use params, only: params_t, msg_len
    use particles, only: particles_t, particles_allocate_sph
    use spacetime, only: spacetime_t, spacetime_create
@@ -22,6 +24,8 @@ module scene_sph
                        particles_check
    use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, sph_ok
    use tree, only: tree_t
+   use energy_freeze, only: freeze_state_t, freeze_measure_t, freeze_verdict_t, freeze_setup, specific_energy, &
+                            freeze_measure, freeze_check, freeze_pack, freeze_unpack
    use run_loop, only: scene_t, run_failed
    use timing
    implicit none
@@ -32,6 +36,8 @@ module scene_sph
    real(dp), parameter :: relax_min_time = 3.0_dp
    !> pericentre search: orbital step factor of the fourth-order integrator
    real(dp), parameter :: pericentre_eta = 0.001_dp
+   !> outputs within this fraction of dt_output of pericentre count as at pericentre
+   real(dp), parameter :: freeze_time_slack = 1.0e-9_dp
 
    !> the SPH scenes' state beyond the particles: the evolution's configuration and tree
    type, extends(scene_t), public :: sph_scene_t
@@ -39,11 +45,16 @@ module scene_sph
       type(tree_t) :: tree
       logical :: relax = .false.          !< scene relax: stop early once E_kin/|E_grav| < ekin_stop
       real(dp) :: ekin_stop = 0.0_dp
+      type(freeze_state_t) :: freeze     !< scene tde: the freeze test (run.stop_when_frozen)
+      real(dp) :: dt_output = 0.0_dp      !< code units
+      character(len=8) :: t_unit_name = ''
    contains
       procedure :: prepare => sph_prepare
       procedure :: advance => sph_advance
       procedure :: start => sph_start
       procedure :: stop_requested => sph_stop_requested
+      procedure :: memory_pack => sph_memory_pack
+      procedure :: memory_unpack => sph_memory_unpack
       procedure :: finish => sph_finish
    end type sph_scene_t
 
@@ -146,6 +157,8 @@ contains
          self%t_unit_code = p%t_unit_code
          call place_on_orbit(p, parts, self, ierr, msg)
          if (ierr /= 0) return
+         call setup_freeze_test(p, self, ierr, msg)
+         if (ierr /= 0) return
       end select
    end subroutine sph_prepare
 
@@ -167,6 +180,29 @@ contains
       parts%pot(1:n) = parts%pot(1:n)*fv**2
       parts%rho(1:n) = parts%rho(1:n)*fm/fl**3
    end subroutine convert_units
+
+   !> scene tde: the freeze test's scales, E_ref = G M R*/r_t^2 (R* from the header's star
+   !! radius, as pytdek.boundness.energy_reference) and the specific energy of the orbit
+   subroutine setup_freeze_test(p, scene, ierr, msg)
+      type(params_t), intent(in) :: p
+      class(sph_scene_t), intent(inout) :: scene
+      integer, intent(out) :: ierr
+      character(len=*), intent(out) :: msg
+      real(dp) :: r_t, r_star, eps_orbit
+      msg = ''
+      call tidal_radius(p%blackhole%mass_msun, p%star%mass_msun, p%star%radius_rsun, r_t, ierr)
+      if (ierr == 0) call specific_energy(scene%st, scene%header%orbit_pos, scene%header%orbit_vel, eps_orbit, ierr)
+      if (ierr /= 0) then
+         ierr = 2
+         msg = 'run.stop_when_frozen: no tidal radius or orbital energy for these &star, &orbit values'
+         return
+      end if
+      r_star = scene%header%star_radius_rsun*rsun_cgs/scene%header%units%length_cm
+      scene%dt_output = p%run%dt_output*scene%t_unit_code
+      scene%t_unit_name = p%run%t_unit
+      call freeze_setup(scene%freeze, p%freeze, p%freeze%freeze_interval*scene%t_unit_code, r_star/r_t**2, &
+                        eps_orbit)
+   end subroutine setup_freeze_test
 
    !> the star's centre of mass onto the orbit; every particle gets the orbit's velocity;
    !! the time to pericentre from the fourth-order integrator along that geodesic
@@ -288,19 +324,72 @@ contains
       call sph_initialise(self%cfg, parts, self%tree, timer, dt_first, ierr, msg)
    end subroutine sph_start
 
-   !> scene relax: relaxed once E_kin/|E_grav| < ekin_stop (after relax_min_time)
-   logical function sph_stop_requested(self, parts, time) result(stop_now)
+   !> scene relax: relaxed once E_kin/|E_grav| < ekin_stop (after relax_min_time);
+   !! scene tde with run.stop_when_frozen: frozen (freeze_test, at outputs only)
+   logical function sph_stop_requested(self, parts, time, at_output) result(stop_now)
       class(sph_scene_t), intent(inout) :: self
       type(particles_t), intent(in) :: parts
       real(dp), intent(in) :: time
+      logical, intent(in) :: at_output
       real(dp) :: ratio
       stop_now = .false.
+      if (self%freeze%enabled .and. at_output) stop_now = freeze_test(self, parts, time - self%t_offset)
       if (.not. self%relax .or. time < relax_min_time) return
       ratio = kinetic_ratio(parts)
       stop_now = ratio < self%ekin_stop
       if (stop_now) write (*, '("tdek: relaxed: E_kin/|E_grav| = ",es10.3," < ",es10.3," at t = ",es11.4)') &
          ratio, self%ekin_stop, time
    end function sph_stop_requested
+
+   !> the freeze test at an output (time: code time since pericentre; only outputs at or
+   !! after pericentre are measured); one log line per comparison
+   logical function freeze_test(self, parts, time) result(frozen)
+      class(sph_scene_t), intent(inout) :: self
+      type(particles_t), intent(in) :: parts
+      real(dp), intent(in) :: time
+      type(freeze_measure_t) :: m
+      type(freeze_verdict_t) :: verdict
+      integer :: ierr
+      real(dp) :: unit
+      frozen = .false.
+      if (time < -freeze_time_slack*self%dt_output) return
+      call freeze_measure(self%freeze, self%st, parts, time, m, ierr)
+      if (ierr /= 0) then
+         write (*, '(a)') 'tdek: freeze test skipped at this output: a particle has no constants of motion'
+         return
+      end if
+      call freeze_check(self%freeze, m, self%dt_output, verdict)
+      if (.not. verdict%compared) return
+      frozen = verdict%frozen
+      unit = self%t_unit_code
+      write (*, '("tdek: freeze test at t = ",es11.4,1x,a,": Delta E/E_ref = ",f8.4,", changed by ",es9.2, &
+               &" (relative) and dM/dE by ",es9.2," (mass fraction) since t = ",es11.4,1x,a,"; tolerance ",es9.2)') &
+         time/unit, trim(self%t_unit_name), verdict%spread, verdict%spread_change, verdict%histogram_change, &
+         verdict%since/unit, trim(self%t_unit_name), self%freeze%tolerance
+      if (frozen) write (*, '("tdek: stopping: the debris'' energy distribution is frozen at t = ",es11.4,1x,a, &
+                            &" after pericentre (run.stop_when_frozen)")') time/unit, trim(self%t_unit_name)
+   end function freeze_test
+
+   !> the freeze test's kept measures for the checkpoint (nothing when it is off)
+   subroutine sph_memory_pack(self, packed)
+      class(sph_scene_t), intent(inout) :: self
+      real(dp), allocatable, intent(out) :: packed(:)
+      if (self%freeze%enabled) call freeze_pack(self%freeze, packed)
+   end subroutine sph_memory_pack
+
+   !> a restart with the freeze test: its kept measures (none when the checkpoint was
+   !! written without the test: it starts afresh)
+   subroutine sph_memory_unpack(self, packed, ierr, msg)
+      class(sph_scene_t), intent(inout) :: self
+      real(dp), allocatable, intent(in) :: packed(:)
+      integer, intent(out) :: ierr
+      character(len=*), intent(inout) :: msg
+      ierr = 0
+      if (.not. (self%freeze%enabled .and. allocated(packed))) return
+      call freeze_unpack(self%freeze, packed, ierr)
+      if (ierr /= 0) msg = 'run.stop_when_frozen: the checkpoint''s record of the freeze test is not readable; '// &
+                           'restart with stop_when_frozen = .false. or start a new run'
+   end subroutine sph_memory_unpack
 
    !> scene relax: the relaxed star
    subroutine sph_finish(self, parts, output_dir, ierr)

@@ -22,8 +22,10 @@ import pytest
 from pytdek import analysis
 from pytdek.survey import execute, index, report, spec
 
+# four output intervals: a Ctrl-C after the first checkpoint leaves a run at least two more, so
+# the engine stops it (interrupted) rather than finishing its last interval (completed)
 TINY_NML = """&run scene = 'tde' output_dir = 'unused' t_end = 0.5 t_unit = 'hr'
-     dt_output = 0.25 dt_checkpoint = 0.25 /
+     dt_output = 0.125 dt_checkpoint = 0.125 /
 &blackhole mass_msun = 1.0e6 spin = 0.0 coords = 'KS' /
 &star mass_msun = 1.0 radius_rsun = 1.0 n_particles = 200 /
 &orbit beta = 1.0 r0_rt = 1.5 /

@@ -48,9 +48,9 @@ module particle_fields
                                  f_zeta = 13, f_dudt = 14, f_omega = 15, f_divv = 16, f_curlv = 17, &
                                  f_alpha = 18, f_balsara = 19, f_vsig = 20, f_density_sph = 21, &
                                  f_dpot_dt = 22, f_dlnlorentz_dt = 23, f_acc_sph = 24, f_acc_grav = 25, &
-                                 f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_upred = 29, f_density_pred = 30, &
-                                 f_t_start = 31, f_active = 32, f_divv_start = 33
-   integer, parameter, public :: n_particle_fields = 33
+                                 f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_density_pred = 29, &
+                                 f_t_start = 30, f_active = 31, f_divv_start = 32
+   integer, parameter, public :: n_particle_fields = 32
 
    type(field_t), parameter, public :: particle_field_table(n_particle_fields) = [ &
       field_t('pos', 'Coordinates', len_unit, &
@@ -111,8 +111,6 @@ module particle_fields
       field_t('vpred', '', vel_unit, 'velocity predicted to the current time', &
               store_vec, family_sph, out_none), &
       field_t('uhalf', '', u_unit, 'u after the opening half kick', &
-              store_real, family_sph, out_none), &
-      field_t('upred', '', u_unit, 'u predicted to the current time', &
               store_real, family_sph, out_none), &
       field_t('density_pred', '', dens_unit, 'D predicted to the current time (inactive: from div v)', &
               store_real, family_sph, out_none), &

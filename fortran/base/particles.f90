@@ -24,7 +24,10 @@ module particles
       real(dp), allocatable :: vel(:, :)        !< (3, n) dx/dt
       real(dp), allocatable :: acc(:, :)        !< (3, n) d^2x/dt^2 at (pos, vel)
       real(dp), allocatable :: mass(:)          !< rest (baryon) mass
-      real(dp), allocatable :: u(:)             !< specific internal energy
+      !> specific internal energy; in mid-step (sph_evolve.f90) it is predicted to the
+      !! current time, and the closing kick sets it from uhalf, so at every synchronisation
+      !! point it is the integrated u
+      real(dp), allocatable :: u(:)
       real(dp), allocatable :: rho(:)           !< rest-frame density
       real(dp), allocatable :: h(:)             !< smoothing length
       real(dp), allocatable :: pot(:)           !< self-gravity potential per unit mass
@@ -38,7 +41,6 @@ module particles
       real(dp), allocatable :: acc_sph(:, :)    !< (3, n) SPH pressure + viscous acceleration (-grad P / D)
       real(dp), allocatable :: acc_grav(:, :)   !< (3, n) self-gravity acceleration
       real(dp), allocatable :: uhalf(:)         !< u after the opening half kick
-      real(dp), allocatable :: upred(:)         !< u predicted to the current time
       real(dp), allocatable :: dudt(:)          !< du/dt (coordinate time)
       real(dp), allocatable :: omega(:)         !< grad-h factor
       real(dp), allocatable :: divv(:)          !< velocity divergence (= -dln D/dt)
@@ -99,7 +101,6 @@ contains
       case (f_acc_sph); call bind_vec(parts%acc_sph, ref, f, n)
       case (f_acc_grav); call bind_vec(parts%acc_grav, ref, f, n)
       case (f_uhalf); call bind_real(parts%uhalf, ref, f, n)
-      case (f_upred); call bind_real(parts%upred, ref, f, n)
       case (f_dudt); call bind_real(parts%dudt, ref, f, n)
       case (f_omega); call bind_real(parts%omega, ref, f, n)
       case (f_divv); call bind_real(parts%divv, ref, f, n)

@@ -93,7 +93,7 @@ contains
       call particles_allocate(parts, m)
       call particles_allocate_sph(parts)
       parts%vpred = vel
-      parts%upred = u
+      parts%u = u
       parts%lorentz = lorentz
       parts%dudt = dudt
       parts%divv = divv

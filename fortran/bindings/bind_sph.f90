@@ -306,7 +306,6 @@ contains
       parts%id = [(int(k, i8), k=1, n)]
       ! the state sph_initialise gives evaluate_forces
       parts%vpred = vel
-      parts%upred = u
       parts%active = .true.
       t0 = omp_get_wtime()
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_c_double, e, msg)

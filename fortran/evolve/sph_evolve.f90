@@ -14,6 +14,8 @@
 !!   d_t Phi     = dPhi/dt + v . acc_grav
 !! and the spacetime module returns the total acceleration; the closing half kick is
 !! implicit in v with F held fixed. In Newtonian mode the same call adds -x/r^3.
+!! Storage: in mid-step, u is the energy predicted to the current time (from uhalf); the
+!! closing kick sets it, so at every synchronisation point it is the integrated u.
 !! Energy: du/dt = Gamma du_sph/dt, and the adiabatic response to the change of Gamma at
 !! fixed D, u -> u (Gamma_old/Gamma_new)^(gamma - 1), exactly (eq. 3.10 with rho = D/Gamma).
 !! Without a black hole (scene relax) the accelerations are Newtonian, with optional
@@ -106,7 +108,6 @@ contains
       integer :: k
       real(dp) :: dt
       parts%vpred(:, 1:parts%n) = parts%vel(:, 1:parts%n)
-      parts%upred(1:parts%n) = parts%u(1:parts%n)
       parts%active(1:parts%n) = .not. parts%remove(1:parts%n)
       where (parts%alpha(1:parts%n) < cfg%hydro%alpha_min) parts%alpha(1:parts%n) = cfg%hydro%alpha_min
       call lorentz_all(cfg, parts)
@@ -119,7 +120,6 @@ contains
          parts%level(k) = min(level_for_dt(dt_sync, dt, cfg%timestep%max_level), cfg%timestep%max_level)
          parts%dudt(k) = parts%dudt(k)*merge(parts%lorentz(k), 1.0_dp, cfg%relativistic)
          parts%rho(k) = parts%density_sph(k)/parts%lorentz(k)
-         if (cfg%isentropic_k > 0.0_dp) parts%u(k) = parts%upred(k)
       end do
       !$omp end parallel do
    end subroutine sph_initialise
@@ -189,9 +189,11 @@ contains
             parts%active(k) = parts%t_start(k) + s == tick
             if (parts%active(k)) n_active = n_active + 1
             ! prediction to the current time (exact at the step end for active particles
-            ! up to the closing kick, which the implicit iteration then solves)
+            ! up to the closing kick, which the implicit iteration then solves); u holds
+            ! the predicted u in mid-step (nothing reads the step-start u: the opening kick
+            ! keeps it in uhalf), and the closing kick sets it
             parts%vpred(:, k) = parts%vhalf(:, k) + real(tick - parts%t_start(k) - s/2, dp)*tick_dt*parts%acc(:, k)
-            parts%upred(k) = max(parts%uhalf(k) + real(tick - parts%t_start(k) - s/2, dp)*tick_dt*parts%dudt(k), &
+            parts%u(k) = max(parts%uhalf(k) + real(tick - parts%t_start(k) - s/2, dp)*tick_dt*parts%dudt(k), &
                                  0.0_dp)
             ! the density of a particle in mid-step, from the continuity equation dlnD/dt = -div v
             ! (stale densities bias the pair forces, and so the centre-of-mass motion)
@@ -306,7 +308,6 @@ contains
       do k = 1, parts%n
          if (parts%remove(k) .or. parts%active(k)) cycle
          parts%vel(:, k) = parts%vpred(:, k)
-         parts%u(k) = parts%upred(k)
          parts%density_sph(k) = parts%density_pred(k)
          parts%rho(k) = parts%density_pred(k)/parts%lorentz(k)
       end do
@@ -362,7 +363,7 @@ contains
       integer, intent(out) :: n_eval   !< acceleration (metric) evaluations of the kick
       integer, intent(out) :: events(n_events)
       real(dp) :: dt, lorentz_old, force(0:3), v_new(3), a_new(3), lorentz_new, dln_lorentz
-      real(dp) :: x_new(3)
+      real(dp) :: x_new(3), u_new
       integer :: wanted, finer
       logical :: converged
 
@@ -417,15 +418,17 @@ contains
          parts%dudt(k) = parts%dudt(k)*lorentz_new
          ! u (Gamma_old/Gamma_new)^(gamma - 1) with the one logarithm that dln Gamma/dt needs
          dln_lorentz = log(lorentz_new/lorentz_old)
-         parts%u(k) = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)*exp(-(cfg%gamma - 1.0_dp)*dln_lorentz)
+         u_new = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)*exp(-(cfg%gamma - 1.0_dp)*dln_lorentz)
          parts%dlnlorentz_dt(k) = dln_lorentz/dt
       else
-         parts%u(k) = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)
+         u_new = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)
       end if
       parts%rho(k) = parts%density_sph(k)/lorentz_new
+      ! isentropic (relax): u keeps the value evaluate_forces gave it from the density
       if (cfg%isentropic_k > 0.0_dp) then
-         parts%u(k) = parts%upred(k)
          parts%dudt(k) = 0.0_dp
+      else
+         parts%u(k) = u_new
       end if
       call viscosity_update(cfg, parts, k, dt)
 
@@ -566,7 +569,7 @@ contains
          return
       end if
       lorentz = parts%lorentz(k)
-      u = parts%upred(k)
+      u = parts%u(k)   ! predicted to the current time (mid-step u)
       v = parts%vpred(:, k)
       omega_enthalpy = 1.0_dp + cfg%gamma*u
       dpdt_over_rho = (cfg%gamma - 1.0_dp)*(lorentz*parts%dudt(k) - u*parts%divv(k) &
@@ -700,14 +703,14 @@ contains
       if (cfg%isentropic_k > 0.0_dp) then
          !$omp parallel do schedule(static)
          do k = 1, n
-            if (parts%active(k)) parts%upred(k) = cfg%isentropic_k*parts%density_sph(k)**(cfg%gamma - 1.0_dp) &
+            if (parts%active(k)) parts%u(k) = cfg%isentropic_k*parts%density_sph(k)**(cfg%gamma - 1.0_dp) &
                                                   /(cfg%gamma - 1.0_dp)
          end do
          !$omp end parallel do
       end if
 
       call timer_start(timer, part_hydro)
-      call balsara_factor(n, parts%h(1:n), parts%upred(1:n), parts%divv(1:n), parts%curlv(1:n), cfg%gamma, &
+      call balsara_factor(n, parts%h(1:n), parts%u(1:n), parts%divv(1:n), parts%curlv(1:n), cfg%gamma, &
                           parts%balsara(1:n))
       !$omp parallel do schedule(static)
       do k = 1, n
@@ -719,14 +722,14 @@ contains
          ! D, so the pressure takes u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the
          ! sound speed u
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
-                           parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
                            parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
                            zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n), &
                            lorentz=parts%lorentz(1:n))
       else
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
-                           parts%density_pred(1:n), parts%upred(1:n), parts%omega(1:n), &
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
                            parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
                            lorentz=parts%lorentz(1:n))

@@ -7,6 +7,8 @@
 !! particle_field_table) all loop over this table.
 !!
 !! Adding a field: a component in particles_t, a row here, a case in particles_field.
+!! A field that follows from the SPH fields (sph_derived) is not stored in SPH scenes: a
+!! case in particles_derive forms it for the writers.
 module particle_fields
    use kinds, only: dp, i8
    implicit none
@@ -33,6 +35,10 @@ module particle_fields
       integer :: output = out_none
       real(dp) :: initial = 0.0_dp            !< value at allocation (flags: /= 0 is .true.)
       integer :: absent = absent_initial      !< snapshot read of a file without the field
+      !> where the SPH family is allocated, the field is not stored but follows from the
+      !! SPH fields (particles.f90 particles_derive): particles_allocate_sph releases it,
+      !! and the writers form it when they write it
+      logical :: sph_derived = .false.
    end type field_t
 
    character(len=*), parameter :: len_unit = 'code length (UnitLength_in_cm)'
@@ -49,8 +55,8 @@ module particle_fields
                                  f_alpha = 18, f_balsara = 19, f_vsig = 20, f_density_sph = 21, &
                                  f_dpot_dt = 22, f_dlnlorentz_dt = 23, f_acc_sph = 24, f_acc_grav = 25, &
                                  f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_density_pred = 29, &
-                                 f_t_start = 30, f_active = 31, f_divv_start = 32
-   integer, parameter, public :: n_particle_fields = 32
+                                 f_active = 30, f_divv_start = 31
+   integer, parameter, public :: n_particle_fields = 31
 
    type(field_t), parameter, public :: particle_field_table(n_particle_fields) = [ &
       field_t('pos', 'Coordinates', len_unit, &
@@ -67,7 +73,7 @@ module particle_fields
       field_t('u', 'InternalEnergy', u_unit, 'specific internal energy u (rest frame)', &
               store_real, family_base, out_snapshot_gas, 0.0_dp, absent_initial), &
       field_t('rho', 'Density', dens_unit, 'rest-frame density (conserved SPH density / Gamma)', &
-              store_real, family_base, out_snapshot_gas, 0.0_dp, absent_initial), &
+              store_real, family_base, out_snapshot_gas, 0.0_dp, absent_initial, sph_derived=.true.), &
       field_t('h', 'SmoothingLength', len_unit, 'SPH smoothing length h (kernel support 2h)', &
               store_real, family_base, out_snapshot_gas, 0.0_dp, absent_initial), &
       field_t('pot', 'Potential', u_unit, 'self-gravity potential per unit mass (no black hole)', &
@@ -114,8 +120,6 @@ module particle_fields
               store_real, family_sph, out_none), &
       field_t('density_pred', '', dens_unit, 'D predicted to the current time (inactive: from div v)', &
               store_real, family_sph, out_none), &
-      field_t('t_start', '', 'tick', 'tick at which the current step began', &
-              store_i8, family_sph, out_none), &
       field_t('active', '', '', 'ends its step at the current tick', &
               store_flag, family_sph, out_none), &
       field_t('divv_start', '', rate_unit, 'div v before the density solve of the current substep', &
@@ -143,12 +147,14 @@ contains
       end select
    end function field_bytes
 
-   !> bytes per particle of every field of the table (with sph: the SPH family too)
+   !> bytes per particle of every field of the table that is stored (with sph: the SPH
+   !! family too, and not the fields it derives)
    pure function table_bytes(sph) result(bytes)
       logical, intent(in) :: sph
       integer :: bytes, f
       bytes = 0
       do f = 1, n_particle_fields
+         if (sph .and. particle_field_table(f)%sph_derived) cycle
          if (particle_field_table(f)%family == family_base .or. sph) bytes = bytes + field_bytes(f)
       end do
    end function table_bytes

@@ -28,7 +28,9 @@ module particles
       !! current time, and the closing kick sets it from uhalf, so at every synchronisation
       !! point it is the integrated u
       real(dp), allocatable :: u(:)
-      real(dp), allocatable :: rho(:)           !< rest-frame density
+      !> rest-frame density; in SPH scenes it is not stored (particle_fields.f90
+      !! sph_derived): it is density_sph / lorentz at every synchronisation point
+      real(dp), allocatable :: rho(:)
       real(dp), allocatable :: h(:)             !< smoothing length
       real(dp), allocatable :: pot(:)           !< self-gravity potential per unit mass
       real(dp), allocatable :: lorentz(:)       !< Gamma = dt/dtau
@@ -53,7 +55,6 @@ module particles
       real(dp), allocatable :: density_pred(:)  !< D predicted to the current time (inactive: from div v)
       real(dp), allocatable :: dpot_dt(:)       !< d Phi/dt along the particle (backward difference)
       real(dp), allocatable :: dlnlorentz_dt(:) !< d ln Gamma / dt (backward difference)
-      integer(i8), allocatable :: t_start(:)    !< tick at which the current step began
       logical, allocatable :: active(:)         !< ends its step at the current tick
       !> div v before the density solve of the current substep (for an active particle: at
       !! the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen switch
@@ -71,7 +72,7 @@ module particles
    end type field_ref_t
 
    public :: particles_allocate, particles_allocate_sph, particles_compact, particles_bytes_per_particle
-   public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family
+   public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family, particles_derive
 
 contains
 
@@ -113,7 +114,6 @@ contains
       case (f_density_pred); call bind_real(parts%density_pred, ref, f, n)
       case (f_dpot_dt); call bind_real(parts%dpot_dt, ref, f, n)
       case (f_dlnlorentz_dt); call bind_real(parts%dlnlorentz_dt, ref, f, n)
-      case (f_t_start); call bind_i8(parts%t_start, ref, f, n)
       case (f_active); call bind_flag(parts%active, ref, f, n)
       case (f_divv_start); call bind_real(parts%divv_start, ref, f, n)
       end select
@@ -187,11 +187,28 @@ contains
       call allocate_family(parts, family_base, n)
    end subroutine particles_allocate
 
-   !> the SPH fields, next to those of particles_allocate
+   !> the SPH fields, next to those of particles_allocate; the fields they derive
+   !! (particle_fields.f90 sph_derived) are released
    subroutine particles_allocate_sph(parts)
       type(particles_t), intent(inout) :: parts
       call allocate_family(parts, family_sph, parts%n)
+      if (allocated(parts%rho)) deallocate (parts%rho)
    end subroutine particles_allocate_sph
+
+   !> field f (a real field marked sph_derived) of particles 1:size(values), from the SPH fields:
+   !! rho = density_sph / lorentz (at every step end and synchronisation point, the
+   !! rest-frame density that eq. 3.10 defines, rho = D / Gamma)
+   subroutine particles_derive(parts, f, values)
+      type(particles_t), intent(in) :: parts
+      integer, intent(in) :: f
+      real(dp), intent(out) :: values(:)
+      integer :: n
+      n = size(values)
+      select case (f)
+      case (f_rho); values(1:n) = parts%density_sph(1:n)/parts%lorentz(1:n)
+      case default; error stop 'particles_derive: not a derived field'
+      end select
+   end subroutine particles_derive
 
    subroutine allocate_family(parts, family, n)
       type(particles_t), intent(inout) :: parts
@@ -256,7 +273,7 @@ contains
       if (parts%n < 2) return
       if (all([(parts%id(k) < parts%id(k + 1), k=1, parts%n - 1)])) return
       allocate (order(parts%n))
-      call sort_index(real(parts%id(1:parts%n), dp), order)
+      call sort_index(parts%id(1:parts%n), order)
       call particles_permute(parts, order)
    end subroutine particles_sort_by_id
 

@@ -1,7 +1,8 @@
 !> sorting: index sorts and in-place permutations of particle arrays.
 !!
 !! sort_index(keys, order): order such that keys(order) ascends (heap sort, O(n log n),
-!! no recursion); integer keys (ParticleIDs, below 2**53) sort exactly as real(dp).
+!! no recursion), for real(dp) or integer(i8) keys (ParticleIDs: sorted as they are,
+!! without a real copy of the keys).
 !! permute(a, order): a(k) <- a(order(k)) for k = 1..size(order), in place through one
 !! scratch array of the size of a (the engine keeps its particle arrays in tree order,
 !! tree.f90, and sorts them back by ParticleID before writing them, particles.f90).
@@ -11,7 +12,7 @@ module sorting
    private
 
    interface sort_index
-      module procedure sort_index_real
+      module procedure sort_index_real, sort_index_i8
    end interface sort_index
 
    interface permute
@@ -53,6 +54,37 @@ contains
       end subroutine sift
    end subroutine sort_index_real
 
+   subroutine sort_index_i8(keys, order)
+      integer(i8), intent(in) :: keys(:)
+      integer, intent(out) :: order(:)
+      integer :: n, k, tmp, last
+      n = size(keys)
+      order = [(k, k=1, n)]
+      do k = n/2, 1, -1
+         call sift(k, n)
+      end do
+      do last = n, 2, -1
+         tmp = order(1); order(1) = order(last); order(last) = tmp
+         call sift(1, last - 1)
+      end do
+   contains
+      subroutine sift(start, finish)
+         integer, intent(in) :: start, finish
+         integer :: root, child
+         root = start
+         do
+            child = 2*root
+            if (child > finish) exit
+            if (child < finish) then
+               if (keys(order(child + 1)) > keys(order(child))) child = child + 1
+            end if
+            if (keys(order(root)) >= keys(order(child))) exit
+            tmp = order(root); order(root) = order(child); order(child) = tmp
+            root = child
+         end do
+      end subroutine sift
+   end subroutine sort_index_i8
+
    subroutine permute_real(a, order)
       real(dp), intent(inout) :: a(:)
       integer, intent(in) :: order(:)
@@ -72,24 +104,27 @@ contains
       !$omp end parallel do
    end subroutine permute_real
 
-   !> columns of a (m, n) array
+   !> columns of a (m, n) array, one row at a time through one scratch row (n values,
+   !! not m n: the scratch is a third of a position array's, see particles_permute)
    subroutine permute_vec(a, order)
       real(dp), intent(inout) :: a(:, :)
       integer, intent(in) :: order(:)
-      real(dp), allocatable :: tmp(:, :)
-      integer :: k, n
+      real(dp), allocatable :: tmp(:)
+      integer :: k, n, row
       n = size(order)
-      allocate (tmp(size(a, 1), n))
-      !$omp parallel do schedule(static)
-      do k = 1, n
-         tmp(:, k) = a(:, order(k))
+      allocate (tmp(n))
+      do row = 1, size(a, 1)
+         !$omp parallel do schedule(static)
+         do k = 1, n
+            tmp(k) = a(row, order(k))
+         end do
+         !$omp end parallel do
+         !$omp parallel do schedule(static)
+         do k = 1, n
+            a(row, k) = tmp(k)
+         end do
+         !$omp end parallel do
       end do
-      !$omp end parallel do
-      !$omp parallel do schedule(static)
-      do k = 1, n
-         a(:, k) = tmp(:, k)
-      end do
-      !$omp end parallel do
    end subroutine permute_vec
 
    ! the integer and logical arrays (IDs, levels, flags): a(order) is formed whole

@@ -7,7 +7,8 @@ module bind_accretion
    use iso_c_binding, only: c_double, c_int
    use kinds, only: dp, i8
    use spacetime, only: spacetime_t, spacetime_create_by_index
-   use particles, only: particles_t, particles_allocate, particles_allocate_sph, particles_sort_by_id
+   use particles, only: particles_t, particles_allocate, particles_allocate_sph, particles_sort_by_id, particles_derive
+   use particle_fields, only: f_rho
    use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, wanted_dt, force_covector, plunging_orbit
    use accretion, only: accretion_record_t, accretion_radius
    use hydro, only: viscosity_cullen_dehnen
@@ -158,7 +159,7 @@ contains
       mass(1:n_out) = parts%mass(1:n_out)
       u(1:n_out) = parts%u(1:n_out)
       h(1:n_out) = parts%h(1:n_out)
-      rho(1:n_out) = parts%rho(1:n_out)
+      call particles_derive(parts, f_rho, rho(1:n_out))
       lorentz(1:n_out) = parts%lorentz(1:n_out)
       acc(:, 1:n_out) = parts%acc(:, 1:n_out)
       n_departed = departed%n

@@ -15,7 +15,9 @@
 !! and the spacetime module returns the total acceleration; the closing half kick is
 !! implicit in v with F held fixed. In Newtonian mode the same call adds -x/r^3.
 !! Storage: in mid-step, u is the energy predicted to the current time (from uhalf); the
-!! closing kick sets it, so at every synchronisation point it is the integrated u.
+!! closing kick sets it, so at every synchronisation point it is the integrated u. The
+!! rest-frame density is not stored: it is density_sph / lorentz of the last step end
+!! (particles.f90 particles_derive).
 !! Energy: du/dt = Gamma du_sph/dt, and the adiabatic response to the change of Gamma at
 !! fixed D, u -> u (Gamma_old/Gamma_new)^(gamma - 1), exactly (eq. 3.10 with rho = D/Gamma).
 !! Without a black hole (scene relax) the accelerations are Newtonian, with optional
@@ -32,7 +34,8 @@ module sph_evolve
    use integrator, only: implicit_kick, kdk_step, integrator_options_t
    use orbits, only: radial_function
    use accretion, only: accretion_record_t, accretion_append
-   use timestep, only: timestep_options_t, ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
+   use timestep, only: timestep_options_t, ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep, &
+                       step_start, next_step_end
    use tree, only: tree_t, tree_nodes_t, tree_build, tree_refresh, tree_walk, tree_nodes_near, tree_size, &
                    tree_order, tree_leaf_count, tree_leaf_info
    use density, only: density_solve, density_tol_default, density_err_unconverged
@@ -119,7 +122,6 @@ contains
          dt = wanted_dt(cfg, parts, k)
          parts%level(k) = min(level_for_dt(dt_sync, dt, cfg%timestep%max_level), cfg%timestep%max_level)
          parts%dudt(k) = parts%dudt(k)*merge(parts%lorentz(k), 1.0_dp, cfg%relativistic)
-         parts%rho(k) = parts%density_sph(k)/parts%lorentz(k)
       end do
       !$omp end parallel do
    end subroutine sph_initialise
@@ -139,7 +141,7 @@ contains
       !> with it, a SIGTERM or SIGINT ends the interval early, at the substep it arrives in
       !! (forced synchronisation, below); elapsed is the time advanced (dt_sync, or less)
       real(dp), intent(out), optional :: elapsed
-      integer(i8) :: total, tick, t_next, s
+      integer(i8) :: total, tick, t_next, s, t_start
       real(dp) :: tick_dt, dtau
       integer :: k, n_active, n_bad, n_eval, n_removed
       integer :: events(n_events), event_sum(n_events)
@@ -161,7 +163,6 @@ contains
       ! every particle opens a step at the synchronisation point
       !$omp parallel do schedule(static) private(s)
       do k = 1, parts%n
-         parts%t_start(k) = 0
          s = step_ticks(parts%level(k), cfg%timestep%max_level)
          call open_step(cfg, parts, k, real(s, dp)*tick_dt)
       end do
@@ -172,13 +173,13 @@ contains
          t_next = total
          do k = 1, parts%n
             if (parts%remove(k)) cycle
-            t_next = min(t_next, parts%t_start(k) + step_ticks(parts%level(k), cfg%timestep%max_level))
+            t_next = min(t_next, next_step_end(tick, parts%level(k), cfg%timestep%max_level))
          end do
          dtau = real(t_next - tick, dp)*tick_dt
          tick = t_next
          final_substep = tick == total
          n_active = 0
-         !$omp parallel do schedule(static) private(s) reduction(+:n_active)
+         !$omp parallel do schedule(static) private(s, t_start) reduction(+:n_active)
          do k = 1, parts%n
             if (parts%remove(k)) then
                parts%active(k) = .false.
@@ -186,18 +187,19 @@ contains
             end if
             parts%pos(:, k) = parts%pos(:, k) + dtau*parts%vhalf(:, k)
             s = step_ticks(parts%level(k), cfg%timestep%max_level)
-            parts%active(k) = parts%t_start(k) + s == tick
+            t_start = step_start(tick, parts%level(k), cfg%timestep%max_level)
+            parts%active(k) = t_start + s == tick
             if (parts%active(k)) n_active = n_active + 1
             ! prediction to the current time (exact at the step end for active particles
             ! up to the closing kick, which the implicit iteration then solves); u holds
             ! the predicted u in mid-step (nothing reads the step-start u: the opening kick
             ! keeps it in uhalf), and the closing kick sets it
-            parts%vpred(:, k) = parts%vhalf(:, k) + real(tick - parts%t_start(k) - s/2, dp)*tick_dt*parts%acc(:, k)
-            parts%u(k) = max(parts%uhalf(k) + real(tick - parts%t_start(k) - s/2, dp)*tick_dt*parts%dudt(k), &
+            parts%vpred(:, k) = parts%vhalf(:, k) + real(tick - t_start - s/2, dp)*tick_dt*parts%acc(:, k)
+            parts%u(k) = max(parts%uhalf(k) + real(tick - t_start - s/2, dp)*tick_dt*parts%dudt(k), &
                                  0.0_dp)
             ! the density of a particle in mid-step, from the continuity equation dlnD/dt = -div v
             ! (stale densities bias the pair forces, and so the centre-of-mass motion)
-            parts%density_pred(k) = parts%density_sph(k)*exp(-parts%divv(k)*real(tick - parts%t_start(k), dp)*tick_dt)
+            parts%density_pred(k) = parts%density_sph(k)*exp(-parts%divv(k)*real(tick - t_start, dp)*tick_dt)
          end do
          !$omp end parallel do
          call timer_stop(timer, part_timestep)
@@ -257,7 +259,6 @@ contains
             !$omp parallel do schedule(static)
             do k = 1, parts%n
                if (.not. parts%active(k)) cycle
-               parts%t_start(k) = tick
                call open_step(cfg, parts, k, real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt)
             end do
             !$omp end parallel do
@@ -309,7 +310,6 @@ contains
          if (parts%remove(k) .or. parts%active(k)) cycle
          parts%vel(:, k) = parts%vpred(:, k)
          parts%density_sph(k) = parts%density_pred(k)
-         parts%rho(k) = parts%density_pred(k)/parts%lorentz(k)
       end do
       !$omp end parallel do
    end subroutine force_synchronisation
@@ -326,7 +326,7 @@ contains
       !$omp parallel do schedule(static) private(tau, step)
       do k = 1, parts%n
          if (parts%active(k) .or. parts%remove(k)) cycle
-         tau = real(tick - parts%t_start(k), dp)*tick_dt
+         tau = real(tick - step_start(tick, parts%level(k), cfg%timestep%max_level), dp)*tick_dt
          step = real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt
          parts%pos(:, k) = parts%pos(:, k) - sign*0.5_dp*tau*(step - tau)*parts%acc(:, k)
       end do
@@ -423,7 +423,6 @@ contains
       else
          u_new = max(parts%uhalf(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)
       end if
-      parts%rho(k) = parts%density_sph(k)/lorentz_new
       ! isentropic (relax): u keeps the value evaluate_forces gave it from the density
       if (cfg%isentropic_k > 0.0_dp) then
          parts%dudt(k) = 0.0_dp
@@ -754,7 +753,7 @@ contains
       integer, allocatable :: wake(:), sub(:)
       type(tree_nodes_t) :: leaves
       integer :: k, j, il, jl, js, ns, target_level, new_level, first, last
-      integer(i8) :: s_old, s_new
+      integer(i8) :: s_old, s_new, t_start
       real(dp) :: dv(3), radius, r2, d(3), lo(3), hi(3), hmax
       allocate (wake(parts%n))
       wake = -1
@@ -798,10 +797,11 @@ contains
             cycle
          end if
          s_old = step_ticks(parts%level(j), cfg%timestep%max_level)
+         t_start = step_start(tick, parts%level(j), cfg%timestep%max_level)
          new_level = wake(j)
          do while (new_level > parts%level(j))
             s_new = step_ticks(new_level, cfg%timestep%max_level)
-            if (parts%t_start(j) + s_new > tick) exit
+            if (t_start + s_new > tick) exit
             new_level = new_level - 1
          end do
          if (new_level <= parts%level(j)) cycle
@@ -810,7 +810,7 @@ contains
          ! t_start with the old half-step velocity
          dv = -0.5_dp*real(s_old - s_new, dp)*tick_dt*parts%acc(:, j)
          parts%vhalf(:, j) = parts%vhalf(:, j) + dv
-         parts%pos(:, j) = parts%pos(:, j) + real(tick - parts%t_start(j), dp)*tick_dt*dv
+         parts%pos(:, j) = parts%pos(:, j) + real(tick - t_start, dp)*tick_dt*dv
          parts%uhalf(j) = max(parts%uhalf(j) - 0.5_dp*real(s_old - s_new, dp)*tick_dt*parts%dudt(j), 0.0_dp)
          parts%level(j) = new_level
       end do

@@ -3,12 +3,17 @@
 !! 2**max_level ticks; a particle on level l takes steps of 2**(max_level - l) ticks,
 !! i.e. dt = dt_sync / 2**l. Integer ticks make synchronisation exact (as SWIFT's
 !! timeline): outputs, checkpoints and t_end always fall on a common step boundary.
+!! Steps are aligned: a step of s ticks starts on a multiple of s (a step shortens at its
+!! end, lengthens only on a boundary of the longer step: coarsest_allowed_level), so the
+!! tick at which a particle's step began follows from its level and the clock
+!! (step_start, next_step_end) and is not stored.
 module timestep
    use kinds, only: dp, i8
    use options, only: option_registry_t
    implicit none
    private
    public :: ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep
+   public :: step_start, next_step_end
 
    !> the &numerics keys of the timestep criteria and the block hierarchy
    type, public :: timestep_options_t
@@ -48,6 +53,27 @@ contains
       integer(i8) :: ticks
       ticks = ishft(1_i8, max_level - level)
    end function step_ticks
+
+   !> the tick at which the current step of a particle on level began, seen at tick >= 1
+   !! once the clock has moved to tick and before the steps that end there reopen: the
+   !! last multiple of the step before tick (its step ends at tick or later)
+   pure function step_start(tick, level, max_level) result(start)
+      integer(i8), intent(in) :: tick
+      integer, intent(in) :: level, max_level
+      integer(i8) :: start, s
+      s = step_ticks(level, max_level)
+      start = ((tick - 1)/s)*s
+   end function step_start
+
+   !> the tick at which the step of a particle on level ends, seen at tick >= 0 once the
+   !! steps that ended there have reopened: the first multiple of the step after tick
+   pure function next_step_end(tick, level, max_level) result(finish)
+      integer(i8), intent(in) :: tick
+      integer, intent(in) :: level, max_level
+      integer(i8) :: finish, s
+      s = step_ticks(level, max_level)
+      finish = (tick/s + 1)*s
+   end function next_step_end
 
    !> the smallest level l with dt_sync / 2**l <= dt_wanted (capped at max_level + 1,
    !! which callers treat as "the step is too short for the hierarchy")

@@ -7,7 +7,8 @@
 module snapshot
    use kinds, only: dp, i8
    use units, only: unit_system_t
-   use particles, only: particles_t, particles_allocate, particles_field, field_ref_t
+   use particles, only: particles_t, particles_allocate, particles_field, field_ref_t, particles_has_family, &
+                        particles_derive
    use particle_fields
    use io_hdf5
    use file_utils, only: rename_file, remove_file
@@ -232,12 +233,19 @@ contains
       type(field_ref_t) :: ref
       type(field_t) :: d
       integer :: f, status
+      real(dp), allocatable :: derived(:)
       do f = 1, n_particle_fields
          d = particle_field_table(f)
          if (d%output /= output .or. d%family /= family) cycle
          call particles_field(parts, f, ref)
          status = 0
-         if (associated(ref%vec)) then
+         if (d%sph_derived .and. particles_has_family(parts, family_sph)) then
+            ! not stored in SPH scenes: formed here, one field at a time
+            allocate (derived(n))
+            call particles_derive(parts, f, derived)
+            call h5_dset_write(loc, trim(d%dataset), derived, d%units, d%description, status)
+            deallocate (derived)
+         else if (associated(ref%vec)) then
             call h5_dset_write(loc, trim(d%dataset), ref%vec(:, 1:n), d%units, d%description, status)
          else if (associated(ref%real)) then
             call h5_dset_write(loc, trim(d%dataset), ref%real(1:n), d%units, d%description, status)
@@ -373,7 +381,7 @@ contains
          if (ierr /= 0) return
       end do
       allocate (order(n))
-      call sort_index(real(parts%id(1:n), dp), order)
+      call sort_index(parts%id(1:n), order)
       do k = 2, n
          if (parts%id(order(k)) == parts%id(order(k - 1))) then
             call fault('PartType0/ParticleIDs', order(k), 'appears twice (IDs must be unique)')

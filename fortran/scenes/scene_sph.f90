@@ -97,7 +97,6 @@ contains
       if (p%run%scene == 'tde' .and. parts%n /= p%star%n_particles) &
          write (*, '(a,i0,a,i0,a)') 'tdek: star.ic_file holds ', parts%n, ' particles; star.n_particles = ', &
             p%star%n_particles, ' is not used (the file decides)'
-      call particles_allocate_sph(parts)
       call snapshot_read_units(path, file_units, has_units)
 
       self%cfg%gamma = p%star%gamma
@@ -147,6 +146,9 @@ contains
          call place_on_orbit(p, parts, self, ierr, msg)
          if (ierr /= 0) return
       end select
+      ! after the set-up, which reads the file's densities (polytropic_constant): the SPH
+      ! fields replace them (particle_fields.f90 sph_derived)
+      call particles_allocate_sph(parts)
    end subroutine sph_prepare
 
    !> rescale mass, length, velocity, energy and h from units a to units b (G = 1 in both)

@@ -381,7 +381,7 @@ def test_check_prints_the_memory_estimate_and_refuses_what_cannot_fit(tmp_path):
     assert result.returncode == 0 and "(memory estimate)" in result.stdout
     line = next(l for l in result.stdout.splitlines() if "(memory estimate)" in l)
     per_particle = int(line.split("(")[-1].split()[0])
-    assert 300 < per_particle < 1000   # the field table's bytes plus the tree (engine_memory.py: ~440 B)
+    assert 300 < per_particle < 1000   # the stored fields plus the tree and scratch (test_memory.py: ~400 B)
     groups["star"]["n_particles"] = 10**9
     result = run_engine_nml(tmp_path, namelist(**groups), check=True)
     assert result.returncode == 2 and "star.n_particles = 1000000000: needs about" in result.stderr

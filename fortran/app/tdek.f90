@@ -13,6 +13,7 @@ program tdek_main
    use scene_geodesic, only: geodesic_scene_t
    use scene_sph, only: sph_scene_t
    use signals, only: signals_install
+   use memory, only: memory_release_large_blocks
    use version, only: code_version, code_source
    implicit none
 
@@ -84,6 +85,7 @@ program tdek_main
    end if
 
    call signals_install()
+   call memory_release_large_blocks()
    select case (trim(p%run%scene))
    case ('geodesic')
       allocate (geodesic_scene_t :: scene)

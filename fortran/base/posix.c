@@ -1,13 +1,31 @@
-/* posix: the few POSIX calls Fortran lacks, for base/file_utils.f90 and base/signals.f90:
- * directory creation and listing, removal of one file, an exclusive lock, isatty, and
- * SIGXFSZ ignored (so that a file-size limit makes a write fail instead of killing the
- * run). No shell is involved. */
+/* posix: the few POSIX calls Fortran lacks, for base/file_utils.f90, base/signals.f90 and
+ * base/memory.f90: directory creation and listing, removal of one file, an exclusive
+ * lock, isatty, SIGXFSZ ignored (so that a file-size limit makes a write fail instead of
+ * killing the run), and the C library's threshold for mapping large blocks fixed. No
+ * shell is involved. */
 #include <signal.h>
 #include <dirent.h>
 #include <errno.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
+/* glibc serves blocks of at least `bytes` by mmap and returns them to the system when
+ * freed. Fixing the threshold turns off glibc's own rule, which raises it to the size of
+ * every large block freed, so that later transients of that size come from the heap and
+ * stay resident after their release. 1 when set, 0 where the C library has no such knob */
+int tdek_fix_mmap_threshold(long bytes)
+{
+#ifdef __GLIBC__
+    return mallopt(M_MMAP_THRESHOLD, (int)bytes) == 1;
+#else
+    (void)bytes;
+    return 0;
+#endif
+}
 
 /* mkdir -p: 0 on success (or when the directory exists), else errno */
 int tdek_make_directory(const char *path)

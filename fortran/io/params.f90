@@ -13,8 +13,7 @@ module params
    use file_utils, only: file_exists
    use orbits, only: tidal_radius, orbit_initial_state, orbit_error_text, orbit_ok
    use units, only: pi
-   use particle_fields, only: table_bytes
-   use memory, only: available_memory_bytes
+   use memory, only: available_memory_bytes, memory_sph_bytes_per_particle
    use run_options, only: run_options_t, particles_options_t, run_options_register, run_options_validate, &
                           particles_options_register
    use spacetime, only: blackhole_options_t, blackhole_options_register, spacetime_t, spacetime_create
@@ -39,9 +38,6 @@ module params
    !> the most snapshots a run may write (a dt_output that would write more is a mistake)
    real(dp), parameter :: max_outputs = 1.0e5_dp
    real(dp), parameter :: degree = pi/180.0_dp
-   !> bytes per particle beyond the field table: the tree (33 B) and transient scratch
-   !! (32 B), measured at N = 1e5 (docs/results/sph_core.md)
-   integer, parameter :: tree_scratch_bytes = 65
    real(dp), parameter :: megabyte = 1024.0_dp**2
 
    !> every option of a run, grouped by owner, and what follows from them
@@ -181,7 +177,7 @@ contains
    !> the engine's memory for the star of an SPH scene: the field table, the tree, scratch
    real(dp) function memory_estimate_bytes(p)
       type(params_t), intent(in) :: p
-      memory_estimate_bytes = real(p%star%n_particles, dp)*real(table_bytes(.true.) + tree_scratch_bytes, dp)
+      memory_estimate_bytes = real(p%star%n_particles, dp)*real(memory_sph_bytes_per_particle(), dp)
    end function memory_estimate_bytes
 
    pure function int_text(i) result(text)
@@ -204,7 +200,7 @@ contains
       write (lines(1), '("(1 ",a,") = ",es14.7," GM/c^3")') trim(p%run%t_unit), p%t_unit_code
       write (lines(2), '("(code length, time) = ",es14.7," cm, ",es14.7," s")') p%units%length_cm, p%units%time_s
       write (lines(3), '("(memory estimate) = ",f0.1," MB for the SPH star (",i0," B per particle)")') &
-         memory_estimate_bytes(p)/megabyte, table_bytes(.true.) + tree_scratch_bytes
+         memory_estimate_bytes(p)/megabyte, memory_sph_bytes_per_particle()
       call options_write(reg, unit, [character(len=16) :: 'run', 'blackhole', 'star'], lines)
    end subroutine params_write
 

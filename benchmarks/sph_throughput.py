@@ -28,19 +28,16 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 # hydro_forces' transient per-particle factors: P/(Omega rho^2), c, alpha f, zeta/(2 Omega)
 HYDRO_SCRATCH_DOUBLES = 4
-# the permutation after a tree build goes through one scratch array, 3 doubles at most
+# the permutation after a tree build goes through one scratch row, 1 double
 # (transient, released before the density solve)
-PERMUTE_SCRATCH_DOUBLES = 3
-# div v at the step start (Cullen & Dehnen switch, fortran/evolve/sph_evolve.f90
-# divv_start), kept outside the particle fields
-DIVV_START_BYTES = 8
+PERMUTE_SCRATCH_DOUBLES = 1
 
 
 def engine_state_bytes():
-    """the engine's persistent particle state per particle (SPH scenes): every row of
-    the particle field table (fortran/base/particle_fields.f90), plus divv_start"""
+    """the engine's persistent particle state per particle (SPH scenes): every stored
+    row of the particle field table (fortran/base/particle_fields.f90; divv_start is one)"""
     from pytdek import snapshot
-    return sum(row["bytes"] for row in snapshot.engine_field_table()) + DIVV_START_BYTES
+    return sum(row["bytes"] for row in snapshot.engine_field_table())
 
 
 def worker(n, reps):

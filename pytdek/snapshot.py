@@ -52,7 +52,7 @@ def engine_field_table() -> list[dict]:
     (particles_t component), dataset ('' if never written), shape (trailing), dtype,
     units, description, family ('base' or 'sph'), output ('none', 'snapshot',
     'snapshot_gas' (scenes with gas), 'checkpoint'), bytes (per particle in the
-    engine's memory))."""
+    engine's memory in an SPH scene; 0 for a field it derives when written, as Density))."""
     from . import _tdek
     b = _tdek.bind_sph
     rows = []

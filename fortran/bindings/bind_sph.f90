@@ -353,8 +353,9 @@ contains
    !> row f (1-based) of the particle field table: component name, dataset name ('' if
    !! never written), units, description, storage (1 real, 2 real (3,n), 3 int64,
    !! 4 int32, 5 logical), family (1 every scene, 2 SPH), output (0 none, 1 snapshot,
-   !! 2 snapshot with gas, 3 checkpoint), bytes per particle in memory; ierr = 1 when f
-   !! is out of range
+   !! 2 snapshot with gas, 3 checkpoint), bytes per particle in memory in an SPH scene
+   !! (0 for a field it derives, particle_fields.f90 sph_derived); ierr = 1 when f is out
+   !! of range
    subroutine particle_field_info(f, name, dataset, units, description, storage, family, output, bytes, ierr)
       integer(c_int), intent(in) :: f
       character(len=16), intent(out) :: name
@@ -380,7 +381,7 @@ contains
       storage = particle_field_table(f)%storage
       family = particle_field_table(f)%family
       output = particle_field_table(f)%output
-      bytes = field_bytes(f)
+      bytes = merge(0, field_bytes(f), particle_field_table(f)%sph_derived)
    end subroutine particle_field_info
 
    !> read the latest checkpoint of directory src (checkpoint_read) and write it again

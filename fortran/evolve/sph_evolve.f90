@@ -37,7 +37,7 @@ module sph_evolve
    use timestep, only: timestep_options_t, ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep, &
                        step_start, next_step_end
    use tree, only: tree_t, tree_nodes_t, tree_build, tree_refresh, tree_walk, tree_nodes_near, tree_size, &
-                   tree_order, tree_leaf_count, tree_leaf_info
+                   tree_take_order, tree_leaf_count, tree_leaf_info
    use density, only: density_solve, density_tol_default, density_err_unconverged
    use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, alpha_min_default, alpha_max_default, &
                     alpha_decay_default, cullen_dehnen_alpha, viscosity_cullen_dehnen, viscosity_alpha_max
@@ -645,6 +645,7 @@ contains
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
       integer :: n, nfail, k
+      integer, allocatable :: order(:)
       n = parts%n
       msg = ''
       call timer_start(timer, part_tree)
@@ -652,7 +653,11 @@ contains
       if (rebuild .or. tree_size(t) /= n) then
          ! the particle arrays follow the new tree order (tree.f90)
          call tree_build(t, n, parts%pos(:, 1:n), ierr)
-         if (ierr == 0) call particles_permute(parts, tree_order(t))
+         if (ierr == 0) then
+            call tree_take_order(t, order)
+            call particles_permute(parts, order)
+            deallocate (order)
+         end if
       end if
       if (ierr == 0) call tree_refresh(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n))
       call timer_stop(timer, part_tree)

@@ -16,8 +16,9 @@
 !! tree_build_sorted does it for positions, masses and h) and calls tree_refresh. From
 !! then on slot = particle index: every walk takes the tree-ordered positions, masses and
 !! h as arguments and returns particle indices. (The engine keeps its arrays in tree
-!! order, at 4 bytes per particle for order instead of 48 for copies; the f2py bindings
-!! sort copies and return results in the caller's order.)
+!! order and takes order out of the tree once it has permuted them, tree_take_order, so
+!! that no per-particle array of the tree outlives the build; the f2py bindings sort
+!! copies and return results in the caller's order.)
 !!
 !! Walks: tree_walk is the one traversal, from a box (a leaf for group walks, a point for
 !! point queries): neighbour walks collect the leaves in range, gravity walks also the
@@ -86,7 +87,7 @@ module tree
    integer, parameter :: n_moments = 10
 
    public :: tree_build, tree_build_sorted, tree_refresh, tree_update_h, tree_free, tree_neighbours
-   public :: tree_walk, tree_nodes_near, tree_leaf_count, tree_leaf_info, tree_size, tree_order
+   public :: tree_walk, tree_nodes_near, tree_leaf_count, tree_leaf_info, tree_size, tree_order, tree_take_order
    public :: tree_is_leaf, tree_memory_bytes
 
 contains
@@ -177,9 +178,13 @@ contains
       integer :: nnode, nleaf, c
       nnode = node_count(n, t%leaf_size)
       nleaf = (nnode + 1)/2
+      if (allocated(t%order)) then
+         if (size(t%order) /= n) deallocate (t%order)
+      end if
+      if (.not. allocated(t%order)) allocate (t%order(n))
       if (t%n /= n .or. t%nnode /= nnode) then
-         call tree_free(t)
-         allocate (t%order(n))
+         if (allocated(t%first)) deallocate (t%first, t%last, t%next, t%leaves)
+         if (allocated(t%lo)) deallocate (t%lo, t%hi, t%com, t%mass, t%quad, t%rmax, t%hmax)
          allocate (t%first(nnode), t%last(nnode), t%next(nnode), t%leaves(nleaf))
          allocate (t%lo(3, nnode), t%hi(3, nnode), t%com(3, nnode), t%mass(nnode))
          allocate (t%quad(6, nnode), t%rmax(nnode), t%hmax(nnode))
@@ -410,6 +415,15 @@ contains
       order = t%order
    end function tree_order
 
+   !> the order of the last tree_build (as tree_order), moved out of the tree: the engine
+   !! permutes its particles by it once and drops it, so the tree holds no per-particle
+   !! array between builds (tree_order is not available again until the next build)
+   subroutine tree_take_order(t, order)
+      type(tree_t), intent(inout) :: t
+      integer, allocatable, intent(out) :: order(:)
+      call move_alloc(t%order, order)
+   end subroutine tree_take_order
+
    !> number of leaves (the groups of the walks), numbered 1.. depth first
    pure integer function tree_leaf_count(t)
       type(tree_t), intent(in) :: t
@@ -605,11 +619,13 @@ contains
       if (nfound > nmax) ierr = 1
    end subroutine tree_neighbours
 
-   !> bytes held by the tree for n particles
+   !> bytes held by the tree: per node first, last, next and 18 reals (lo, hi, com, mass,
+   !! quad, rmax, hmax), per leaf its index, and order while the tree holds it
    pure function tree_memory_bytes(t) result(b)
       type(tree_t), intent(in) :: t
       integer(8) :: b
-      b = int(t%n, 8)*4 + int(t%nnode, 8)*(3*4 + 20*8) + int(t%nleaf, 8)*4
+      b = int(t%nnode, 8)*(3*4 + 18*8) + int(t%nleaf, 8)*4
+      if (allocated(t%order)) b = b + int(size(t%order), 8)*4
    end function tree_memory_bytes
 
 end module tree

@@ -24,8 +24,13 @@ module particles
       real(dp), allocatable :: vel(:, :)        !< (3, n) dx/dt
       real(dp), allocatable :: acc(:, :)        !< (3, n) d^2x/dt^2 at (pos, vel)
       real(dp), allocatable :: mass(:)          !< rest (baryon) mass
-      real(dp), allocatable :: u(:)             !< specific internal energy
-      real(dp), allocatable :: rho(:)           !< rest-frame density
+      !> specific internal energy; in mid-step (sph_evolve.f90) it is predicted to the
+      !! current time, and the closing kick sets it from uhalf, so at every synchronisation
+      !! point it is the integrated u
+      real(dp), allocatable :: u(:)
+      !> rest-frame density; in SPH scenes it is not stored (particle_fields.f90
+      !! sph_derived): it is density_sph / lorentz at every synchronisation point
+      real(dp), allocatable :: rho(:)
       real(dp), allocatable :: h(:)             !< smoothing length
       real(dp), allocatable :: pot(:)           !< self-gravity potential per unit mass
       real(dp), allocatable :: lorentz(:)       !< Gamma = dt/dtau
@@ -38,7 +43,6 @@ module particles
       real(dp), allocatable :: acc_sph(:, :)    !< (3, n) SPH pressure + viscous acceleration (-grad P / D)
       real(dp), allocatable :: acc_grav(:, :)   !< (3, n) self-gravity acceleration
       real(dp), allocatable :: uhalf(:)         !< u after the opening half kick
-      real(dp), allocatable :: upred(:)         !< u predicted to the current time
       real(dp), allocatable :: dudt(:)          !< du/dt (coordinate time)
       real(dp), allocatable :: omega(:)         !< grad-h factor
       real(dp), allocatable :: divv(:)          !< velocity divergence (= -dln D/dt)
@@ -51,7 +55,6 @@ module particles
       real(dp), allocatable :: density_pred(:)  !< D predicted to the current time (inactive: from div v)
       real(dp), allocatable :: dpot_dt(:)       !< d Phi/dt along the particle (backward difference)
       real(dp), allocatable :: dlnlorentz_dt(:) !< d ln Gamma / dt (backward difference)
-      integer(i8), allocatable :: t_start(:)    !< tick at which the current step began
       logical, allocatable :: active(:)         !< ends its step at the current tick
       !> div v before the density solve of the current substep (for an active particle: at
       !! the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen switch
@@ -69,7 +72,7 @@ module particles
    end type field_ref_t
 
    public :: particles_allocate, particles_allocate_sph, particles_compact, particles_bytes_per_particle
-   public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family
+   public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family, particles_derive
 
 contains
 
@@ -99,7 +102,6 @@ contains
       case (f_acc_sph); call bind_vec(parts%acc_sph, ref, f, n)
       case (f_acc_grav); call bind_vec(parts%acc_grav, ref, f, n)
       case (f_uhalf); call bind_real(parts%uhalf, ref, f, n)
-      case (f_upred); call bind_real(parts%upred, ref, f, n)
       case (f_dudt); call bind_real(parts%dudt, ref, f, n)
       case (f_omega); call bind_real(parts%omega, ref, f, n)
       case (f_divv); call bind_real(parts%divv, ref, f, n)
@@ -112,7 +114,6 @@ contains
       case (f_density_pred); call bind_real(parts%density_pred, ref, f, n)
       case (f_dpot_dt); call bind_real(parts%dpot_dt, ref, f, n)
       case (f_dlnlorentz_dt); call bind_real(parts%dlnlorentz_dt, ref, f, n)
-      case (f_t_start); call bind_i8(parts%t_start, ref, f, n)
       case (f_active); call bind_flag(parts%active, ref, f, n)
       case (f_divv_start); call bind_real(parts%divv_start, ref, f, n)
       end select
@@ -186,11 +187,28 @@ contains
       call allocate_family(parts, family_base, n)
    end subroutine particles_allocate
 
-   !> the SPH fields, next to those of particles_allocate
+   !> the SPH fields, next to those of particles_allocate; the fields they derive
+   !! (particle_fields.f90 sph_derived) are released
    subroutine particles_allocate_sph(parts)
       type(particles_t), intent(inout) :: parts
       call allocate_family(parts, family_sph, parts%n)
+      if (allocated(parts%rho)) deallocate (parts%rho)
    end subroutine particles_allocate_sph
+
+   !> field f (a real field marked sph_derived) of particles 1:size(values), from the SPH fields:
+   !! rho = density_sph / lorentz (at every step end and synchronisation point, the
+   !! rest-frame density that eq. 3.10 defines, rho = D / Gamma)
+   subroutine particles_derive(parts, f, values)
+      type(particles_t), intent(in) :: parts
+      integer, intent(in) :: f
+      real(dp), intent(out) :: values(:)
+      integer :: n
+      n = size(values)
+      select case (f)
+      case (f_rho); values(1:n) = parts%density_sph(1:n)/parts%lorentz(1:n)
+      case default; error stop 'particles_derive: not a derived field'
+      end select
+   end subroutine particles_derive
 
    subroutine allocate_family(parts, family, n)
       type(particles_t), intent(inout) :: parts
@@ -255,7 +273,7 @@ contains
       if (parts%n < 2) return
       if (all([(parts%id(k) < parts%id(k + 1), k=1, parts%n - 1)])) return
       allocate (order(parts%n))
-      call sort_index(real(parts%id(1:parts%n), dp), order)
+      call sort_index(parts%id(1:parts%n), order)
       call particles_permute(parts, order)
    end subroutine particles_sort_by_id
 

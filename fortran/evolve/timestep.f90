@@ -28,10 +28,14 @@ contains
       type(timestep_options_t), target, intent(inout) :: o
       call reg%add_real('numerics', 'eta_orbit', o%eta_orbit, '0', &
                         'orbital timestep criterion dt <= eta (r^3/M)^(1/2); 0 = auto: 0.005 for `geodesic` '// &
-                        '(4th order), 0.02 for SPH scenes', ge='0', le='1')
-      call reg%add_real('numerics', 'courant', o%courant, '0.3', 'Courant factor for SPH', gt='0', le='1')
-      call reg%add_real('numerics', 'eta_force', o%eta_force, '0.3', 'force criterion dt <= eta (h/|a|)^(1/2)', &
+                        '(4th order), 0.02 for SPH scenes (0.01 closes the energy budget of a pericentre passage '// &
+                        '10x better for 1.6-1.75x the updates: docs/results/work-precision-tde.md)', ge='0', le='1')
+      call reg%add_real('numerics', 'courant', o%courant, '0.3', 'Courant factor for SPH: dt <= C h / v_sig, '// &
+                        'v_sig = max over neighbours of max(c_a, c_b) - 2 min(w_ab, 0) (Phantom''s convention)', &
                         gt='0', le='1')
+      call reg%add_real('numerics', 'eta_force', o%eta_force, '0.3', 'force criterion dt <= eta (h/|a|)^(1/2); '// &
+                        'with a hole, a is the star''s own (pressure, viscosity, self-gravity) acceleration, the '// &
+                        'hole''s pull being left to eta_orbit', gt='0', le='1')
       call reg%add_int('numerics', 'max_level', o%max_level, '40', &
                        'deepest block-timestep level: dt >= dt_output / 2^max_level', ge='1', le='60')
       call reg%add_int('numerics', 'limiter_levels', o%limiter_levels, '1', &

@@ -211,9 +211,10 @@ def plot(rows: list[dict], path: Path) -> None:
                     label=f"N = {case[0]:g}, β = {case[1]:g}, {case[2]}")
         ax.set_xlabel("particle updates per particle")
         ax.set_title(title, fontsize=10)
-    axes[0].plot([], [], "o", color="C3", ms=8, label="default (red)")
-    axes[0].plot([], [], "o", color="k", label="previous engine's default (black)")
-    axes[0].legend(fontsize=7)
+    for ax in axes:
+        ax.plot([], [], "o", color="C3", ms=8, label="default (red)")
+        ax.plot([], [], "o", color="k", label="previous engine's default (black)")
+        ax.legend(fontsize=6)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -54,6 +54,7 @@ engine_sources = files(
   'fortran/evolve/integrator.f90',
   'fortran/evolve/accretion.f90',
   'fortran/evolve/sph_evolve.f90',
+  'fortran/evolve/relax_shift.f90',
   'fortran/io/params.f90',
   'fortran/io/io_hdf5.f90',
   'fortran/io/snapshot.f90',

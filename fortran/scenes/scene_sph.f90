@@ -1,8 +1,11 @@
 !> scene_sph: the SPH scenes.
 !!   relax  the star of &star alone (no black hole) from &star ic_file (a placed star in
-!!          the star's units G = M* = R* = 1), damped by &relax damping per dynamical
-!!          time, stopped at t_end or when E_kin/|E_grav| < &relax ekin_stop; writes
-!!          output_dir/relaxed_star.h5 (centre of mass at rest at the origin).
+!!          the star's units G = M* = R* = 1) at fixed entropy; &relax method 'shift':
+!!          moved at rest by its accelerations (relax_shift.f90) until the rms shift per
+!!          iteration is below &relax shift_stop; 'damped': evolved, damped by &relax
+!!          damping per dynamical time, until E_kin/|E_grav| < &relax ekin_stop; either
+!!          stops at t_end at the latest and writes output_dir/relaxed_star.h5 (centre of
+!!          mass at rest at the origin).
 !!   tde    a relaxed star (&star ic_file, any units in its header) scaled to G = c = M_bh = 1,
 !!          placed with its centre of mass on the orbit of orbits.f90 (App. A2 of Tejeda et
 !!          al. 2017) at r0 and evolved with eq. (3.16) (BL, KS) or Newtonian gravity;
@@ -13,7 +16,7 @@ module scene_sph
    use kinds, only: dp, i8
    use units, only: unit_system_t, stellar_units, time_unit_seconds
    use params, only: params_t, msg_len
-   use particles, only: particles_t, particles_allocate_sph
+   use particles, only: particles_t, particles_allocate_sph, particles_sort_by_id
    use spacetime, only: spacetime_t, spacetime_create
    use integrator, only: kdk4_step
    use orbits, only: orbit_initial_state, orbit_error_text, tidal_radius, orbit_ok
@@ -21,6 +24,7 @@ module scene_sph
    use snapshot, only: snapshot_header_t, snapshot_write, snapshot_read, snapshot_read_units, snapshot_has, &
                        particles_check
    use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, sph_ok
+   use relax_shift, only: shift_state_t, relax_shift_interval, relax_shift_measure
    use tree, only: tree_t
    use run_loop, only: scene_t, run_failed
    use timing
@@ -39,6 +43,9 @@ module scene_sph
       type(tree_t) :: tree
       logical :: relax = .false.          !< scene relax: stop early once E_kin/|E_grav| < ekin_stop
       real(dp) :: ekin_stop = 0.0_dp
+      logical :: shift = .false.          !< scene relax, method shift (relax_shift.f90)
+      real(dp) :: shift_stop = 0.0_dp
+      type(shift_state_t) :: shift_state
    contains
       procedure :: prepare => sph_prepare
       procedure :: advance => sph_advance
@@ -126,6 +133,8 @@ contains
          self%cfg%damping = p%relax%damping    ! per dynamical time, which is 1 here
          self%relax = .true.
          self%ekin_stop = p%relax%ekin_stop
+         self%shift = p%relax%method == 'shift'
+         self%shift_stop = p%relax%shift_stop
          self%cfg%isentropic_k = polytropic_constant(parts, p%star%gamma)
          self%t_unit_code = time_unit_seconds(p%run%t_unit, p%units)/star_units%time_s
       case ('tde')
@@ -273,6 +282,12 @@ contains
       real(dp), intent(out) :: elapsed
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
+      if (self%shift) then
+         call relax_shift_interval(self%cfg, parts, self%tree, timer, dt_sync, self%shift_stop, self%shift_state, &
+                                   elapsed, ierr, msg)
+         if (ierr /= 0) ierr = run_failed
+         return
+      end if
       call sph_advance_interval(self%cfg, parts, self%tree, timer, dt_sync, self%departed, ierr, msg, elapsed)
       if (ierr /= sph_ok) ierr = run_failed
    end subroutine sph_advance
@@ -285,16 +300,33 @@ contains
       type(timing_t), intent(inout) :: timer
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
+      if (self%shift) then
+         ! the forces, densities and entropy-fixed u of the placed star, for output 0
+         call relax_shift_measure(self%cfg, parts, self%tree, timer, self%shift_state%rms, &
+                                  self%shift_state%dt_global, ierr, msg)
+         self%shift_state%measured = ierr == 0
+         return
+      end if
       call sph_initialise(self%cfg, parts, self%tree, timer, dt_first, ierr, msg)
    end subroutine sph_start
 
-   !> scene relax: relaxed once E_kin/|E_grav| < ekin_stop (after relax_min_time)
+   !> scene relax: relaxed once E_kin/|E_grav| < ekin_stop (after relax_min_time), or
+   !! (method shift) once the rms shift is below shift_stop
    logical function sph_stop_requested(self, parts, time) result(stop_now)
       class(sph_scene_t), intent(inout) :: self
       type(particles_t), intent(in) :: parts
       real(dp), intent(in) :: time
       real(dp) :: ratio
       stop_now = .false.
+      if (self%shift) then
+         stop_now = self%shift_state%converged
+         if (.not. stop_now) write (*, '("tdek: relaxing: rms shift ",es10.3," h after ",i0," iterations")') &
+            self%shift_state%rms, self%shift_state%iterations
+         if (stop_now) write (*, '("tdek: relaxed: rms shift ",es10.3," h < ",es10.3," h after ",i0, &
+                                  &" iterations (t = ",es11.4,")")') self%shift_state%rms, self%shift_stop, &
+            self%shift_state%iterations, time
+         return
+      end if
       if (.not. self%relax .or. time < relax_min_time) return
       ratio = kinetic_ratio(parts)
       stop_now = ratio < self%ekin_stop
@@ -308,7 +340,17 @@ contains
       type(particles_t), intent(inout) :: parts
       character(len=*), intent(in) :: output_dir
       integer, intent(out) :: ierr
+      character(len=msg_len) :: msg
+      type(timing_t) :: scratch_timer
       ierr = 0
+      if (self%shift .and. .not. self%shift_state%measured) then
+         ! stopped at t_end after a shift: density, u and potential at the final positions
+         call relax_shift_measure(self%cfg, parts, self%tree, scratch_timer, self%shift_state%rms, &
+                                  self%shift_state%dt_global, ierr, msg)
+         if (ierr /= 0) return
+         self%shift_state%measured = .true.
+         call particles_sort_by_id(parts)
+      end if
       if (self%relax) call write_relaxed_star(output_dir//'/relaxed_star.h5', self%header, parts, ierr)
    end subroutine sph_finish
 

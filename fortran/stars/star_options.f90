@@ -13,9 +13,14 @@ module star_options
       character(len=value_len) :: ic_file = ''
    end type star_options_t
 
+   !> the relaxation methods of scene relax (docs/decisions/star-relaxation-shift.md)
+   character(len=*), parameter, public :: relax_method_names(2) = [character(len=8) :: 'shift', 'damped']
+
    type, public :: relax_options_t
+      character(len=value_len) :: method = 'shift'
       real(dp) :: damping = 2.0_dp
       real(dp) :: ekin_stop = 1.0e-4_dp
+      real(dp) :: shift_stop = 1.0e-4_dp
    end type relax_options_t
 
    public :: star_options_register, relax_options_register
@@ -40,12 +45,22 @@ contains
    subroutine relax_options_register(reg, o)
       type(option_registry_t), intent(inout) :: reg
       type(relax_options_t), target, intent(inout) :: o
+      call reg%add_string('relax', 'method', o%method, 'shift', &
+                          '`shift`: particles at rest moved by 1/2 a dt^2 each iteration, entropy fixed, '// &
+                          'until `shift_stop` (a 10^5-particle star in minutes); `damped`: evolved with the '// &
+                          'damping `damping` until `ekin_stop` (docs/decisions/star-relaxation-shift.md)', &
+                          choices=relax_method_names)
       call reg%add_real('relax', 'damping', o%damping, '2.0', &
-                        'damping rate k per dynamical time t_dyn = (R*^3/GM*)^(1/2): a -= (k/t_dyn) v (0 = none); '// &
+                        'method `damped`: damping rate k per dynamical time t_dyn = (R*^3/GM*)^(1/2): '// &
+                        'a -= (k/t_dyn) v (0 = none); '// &
                         'with 2 a 10^4-particle star reaches the `ekin_stop` in 4 t_dyn '// &
                         '(docs/decisions/star-relaxation.md)', unit='1/t_dyn', ge='0')
       call reg%add_real('relax', 'ekin_stop', o%ekin_stop, '1.0e-4', &
-                        'stop relaxing when E_kin/|E_grav| stays below this', unit='E_kin/|E_grav|', ge='0')
+                        'method `damped`: stop relaxing when E_kin/|E_grav| stays below this', &
+                        unit='E_kin/|E_grav|', ge='0')
+      call reg%add_real('relax', 'shift_stop', o%shift_stop, '1.0e-4', &
+                        'method `shift`: stop when the mass-weighted rms displacement of one iteration, '// &
+                        'in units of h, is below this (0: run to `run.t_end`)', unit='h', ge='0')
    end subroutine relax_options_register
 
 end module star_options

@@ -1,0 +1,159 @@
+!> relax_shift: relaxation of a star by displacement at fixed entropy (scene relax,
+!! &relax method = 'shift'; docs/decisions/star-relaxation-shift.md).
+!!
+!! The idea is that of Phantom's relax-o-matic (Lau et al. 2022, MNRAS 516, 4669), written
+!! here from its description: the particles carry no velocity; every iteration evaluates
+!! density, pressure and self-gravity of all particles at their current positions, with
+!! the specific entropy held at the star's K (u = K rho^(gamma-1)/(gamma-1), as in the damped
+!! relaxation), and moves each particle by the distance a free particle starting at rest
+!! would cover under its acceleration in its own step,
+!!     dx_i = 1/2 a_i dt_i^2,   dt_i = min(C h_i / c_s,i , eta (h_i / |a_i|)^(1/2)),
+!! with C = &timestep courant and eta = &timestep eta_force, and |dx_i| at most
+!! max_shift_fraction h_i. Without velocities there is no viscosity and nothing to damp; the
+!! fixed point is a = 0, the SPH hydrostatic equilibrium of that entropy profile.
+!! The step is a preconditioned gradient descent: the local (lattice) modes, whose
+!! frequency is ~c_s/h, relax in a few iterations; global modes barely move, so the
+!! stretched-lattice placement must already carry the profile (docs/decisions/star-setup.md).
+!!
+!! Convergence: the mass-weighted rms of |dx_i| / h_i of one iteration (before the cap);
+!! the run stops when it falls below &relax shift_stop. The run's clock advances by the
+!! global step min_i dt_i per iteration, so that t_end and the output cadence of the
+!! namelist keep a meaning (an upper bound on the iterations).
+module relax_shift
+   use kinds, only: dp
+   use particles, only: particles_t
+   use tree, only: tree_t
+   use sph_evolve, only: sph_config_t, evaluate_forces
+   use eos, only: eos_sound_speed
+   use timing
+   implicit none
+   private
+
+   !> no displacement longer than this fraction of h in one iteration (a particle of a
+   !! badly placed star must not jump past its neighbours)
+   real(dp), parameter :: max_shift_fraction = 0.2_dp
+
+   !> where a shift relaxation stands between iterations
+   type, public :: shift_state_t
+      !> the forces and the wanted displacements (parts%vhalf) belong to the current positions
+      logical :: measured = .false.
+      logical :: converged = .false.
+      real(dp) :: rms = huge(1.0_dp)       !< mass-weighted rms |dx|/h of the last measurement
+      real(dp) :: dt_global = 0.0_dp       !< min_i dt_i of the last measurement
+      integer :: iterations = 0            !< displacements applied so far in this run
+   end type shift_state_t
+
+   public :: relax_shift_interval, relax_shift_measure, relax_shift_apply
+
+contains
+
+   !> shift iterations until the clock has advanced by dt_sync or the star has converged
+   !! (rms |dx|/h < shift_stop: state%converged, the particles left at the measured
+   !! positions); elapsed: the clock's advance. ierr /= 0: the force evaluation failed (msg)
+   subroutine relax_shift_interval(cfg, parts, t, timer, dt_sync, shift_stop, state, elapsed, ierr, msg)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      type(tree_t), intent(inout) :: t
+      type(timing_t), intent(inout) :: timer
+      real(dp), intent(in) :: dt_sync, shift_stop
+      type(shift_state_t), intent(inout) :: state
+      real(dp), intent(out) :: elapsed
+      integer, intent(out) :: ierr
+      character(len=*), intent(out) :: msg
+      elapsed = 0.0_dp
+      ierr = 0
+      msg = ''
+      do while (elapsed < dt_sync)
+         if (.not. state%measured) then
+            call relax_shift_measure(cfg, parts, t, timer, state%rms, state%dt_global, ierr, msg)
+            if (ierr /= 0) return
+            state%measured = .true.
+         end if
+         state%converged = state%rms < shift_stop
+         if (state%converged .or. .not. (state%dt_global > 0.0_dp)) return
+         call relax_shift_apply(parts)
+         state%measured = .false.
+         state%iterations = state%iterations + 1
+         elapsed = elapsed + min(state%dt_global, dt_sync - elapsed)
+         timer%steps = timer%steps + 1
+         timer%particle_updates = timer%particle_updates + parts%n
+      end do
+   end subroutine relax_shift_interval
+
+   !> forces of every particle at rest at the current positions (entropy K), the wanted
+   !! displacement 1/2 a dt^2 of each (in parts%vhalf, before the cap), its mass-weighted
+   !! rms in units of h, and the global step min dt_i
+   subroutine relax_shift_measure(cfg, parts, t, timer, rms, dt_global, ierr, msg)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      type(tree_t), intent(inout) :: t
+      type(timing_t), intent(inout) :: timer
+      real(dp), intent(out) :: rms, dt_global
+      integer, intent(out) :: ierr
+      character(len=*), intent(out) :: msg
+      integer :: k, n
+      real(dp) :: dt, amag, cs, sum_m, sum_m2
+      n = parts%n
+      rms = huge(1.0_dp)
+      dt_global = 0.0_dp
+      parts%vel(:, 1:n) = 0.0_dp
+      parts%vpred(:, 1:n) = 0.0_dp
+      parts%upred(1:n) = parts%u(1:n)
+      parts%active(1:n) = .true.
+      call evaluate_forces(cfg, parts, t, timer, .true., 0.0_dp, ierr, msg)
+      if (ierr /= 0) return
+      call timer_start(timer, part_timestep)
+      dt_global = huge(1.0_dp)
+      sum_m = 0.0_dp
+      sum_m2 = 0.0_dp
+      !$omp parallel do schedule(static) private(dt, amag, cs) reduction(min:dt_global) reduction(+:sum_m, sum_m2)
+      do k = 1, n
+         parts%u(k) = parts%upred(k)
+         parts%rho(k) = parts%density_sph(k)
+         parts%acc(:, k) = parts%acc_sph(:, k) + parts%acc_grav(:, k)
+         amag = norm2(parts%acc(:, k))
+         cs = eos_sound_speed(cfg%gamma, parts%u(k))
+         dt = huge(1.0_dp)
+         if (cs > 0.0_dp) dt = cfg%timestep%courant*parts%h(k)/cs
+         if (amag > 0.0_dp) dt = min(dt, cfg%timestep%eta_force*sqrt(parts%h(k)/amag))
+         if (dt == huge(1.0_dp)) dt = 0.0_dp   ! no pressure and no force: nothing moves it
+         parts%vhalf(:, k) = 0.5_dp*parts%acc(:, k)*dt**2
+         if (dt > 0.0_dp) dt_global = min(dt_global, dt)
+         sum_m = sum_m + parts%mass(k)
+         sum_m2 = sum_m2 + parts%mass(k)*(norm2(parts%vhalf(:, k))/parts%h(k))**2
+      end do
+      !$omp end parallel do
+      rms = sqrt(sum_m2/max(sum_m, tiny(1.0_dp)))
+      if (dt_global == huge(1.0_dp)) dt_global = 0.0_dp
+      call timer_stop(timer, part_timestep)
+   end subroutine relax_shift_measure
+
+   !> move every particle by its wanted displacement (parts%vhalf of relax_shift_measure),
+   !! capped at max_shift_fraction h, less the mass-weighted mean (the centre of mass stays)
+   subroutine relax_shift_apply(parts)
+      type(particles_t), intent(inout) :: parts
+      integer :: k, n
+      real(dp) :: length, cap, mean(3), mx, my, mz
+      n = parts%n
+      mx = 0.0_dp
+      my = 0.0_dp
+      mz = 0.0_dp
+      !$omp parallel do schedule(static) private(length, cap) reduction(+:mx, my, mz)
+      do k = 1, n
+         length = norm2(parts%vhalf(:, k))
+         cap = max_shift_fraction*parts%h(k)
+         if (length > cap) parts%vhalf(:, k) = parts%vhalf(:, k)*(cap/length)
+         mx = mx + parts%mass(k)*parts%vhalf(1, k)
+         my = my + parts%mass(k)*parts%vhalf(2, k)
+         mz = mz + parts%mass(k)*parts%vhalf(3, k)
+      end do
+      !$omp end parallel do
+      mean = [mx, my, mz]/sum(parts%mass(1:n))
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         parts%pos(:, k) = parts%pos(:, k) + parts%vhalf(:, k) - mean
+      end do
+      !$omp end parallel do
+   end subroutine relax_shift_apply
+
+end module relax_shift

@@ -40,19 +40,19 @@ def provenance() -> str:
     return text
 
 
-def write_section(name: str, text: str) -> None:
-    """Replace (or append) the section ``name`` of docs/results/sph_validation.md."""
+def write_section(name: str, text: str, record: Path = RECORD) -> None:
+    """Replace (or append) the section ``name`` of ``record`` (docs/results/sph_validation.md)."""
     RESULTS.mkdir(parents=True, exist_ok=True)
     begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
     body = f"{begin}\n{text.rstrip()}\n{end}\n"
-    old = RECORD.read_text() if RECORD.exists() else _PREAMBLE
+    old = record.read_text() if record.exists() else (_PREAMBLE if record == RECORD else "")
     if begin in old and end in old:
         head, rest = old.split(begin, 1)
         tail = rest.split(end, 1)[1].lstrip("\n")
         new = head + body + ("\n" + tail if tail else "")
     else:
         new = old.rstrip() + "\n\n" + body
-    RECORD.write_text(new)
+    record.write_text(new)
 
 
 def md_table(header, rows) -> str:

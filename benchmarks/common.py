@@ -22,10 +22,15 @@ def placed_star(path: Path, n: int, gamma: float = 5.0 / 3.0) -> Path:
 
 def cached_relaxed_star(n: int) -> Path:
     """The relaxed star of the pipeline's cache (relaxing it once if needed)."""
-    from pytdek import pipeline
-    # the engine's default relaxation (&relax damping = 2, ekin_stop = 1e-4), as a tde run uses
+    import tempfile
+    from pytdek import engine, pipeline
+    # the engine's default relaxation (&relax defaults), as a tde run uses
+    with tempfile.TemporaryDirectory() as tmp:
+        nml = Path(tmp) / "defaults.nml"
+        nml.write_text("&run scene = 'tde' /\n")
+        relax = engine.resolved_parameters(nml)["relax"]
     params = {"star": {"n_particles": n, "gamma": 5.0 / 3.0, "mass_msun": 1.0, "radius_rsun": 1.0},
-              "relax": {"damping": 2.0, "ekin_stop": 1e-4}}
+              "relax": relax}
     return pipeline.relaxed_star(params)
 
 

@@ -1,17 +1,22 @@
 """Relaxed solar-type gamma = 5/3 stars and their equilibrium (issue 4, items 2, 3, 4).
 
 For each N: place the polytrope (pytdek.star.polytrope_particles, stretched FCC lattice),
-relax it with scene 'relax' as the star cache does (damping 2 per t_dyn, stop at
-E_kin/|E_grav| < 1e-4 after 3 t_dyn, at most 10 t_dyn), then evolve the relaxed star
-for 20 t_dyn without damping. Measured against Lane–Emden n = 1.5 (G = M* = R* = 1):
+relax it with scene 'relax' as the star cache does (at most 10 t_dyn) with `--method`:
+`shift` (the engine's default: displacement at rest, stop at the rms shift per iteration
+< shift_stop) or `damped` (damping 2 per t_dyn, stop at E_kin/|E_grav| < 1e-4 after
+3 t_dyn), then evolve the relaxed star for 20 t_dyn without damping. Measured against
+Lane–Emden n = 1.5 (G = M* = R* = 1):
 
 - relaxed star: mass-weighted L1 of the density inside 0.9 R* (< 5 %), central density
   (< 5 %), gravitational energy against -3/(5-n) = -6/7 (< 2 %), wall time to relax;
 - 20 t_dyn undamped: central density drift (< 2 %), total energy drift (< 0.5 %),
   mass fraction inside 1.1 R* (>= 99.9 %).
 
-Writes docs/results/sph_validation.md (section star) and docs/results/star_profile.png.
-Run: python benchmarks/star_relaxation.py [--n 10000 100000] [--reuse]
+Writes docs/results/sph_validation.md (section star, or star_shift) and
+docs/results/star_profile.png; with `--compare` both methods, one after the other in one
+sitting, into docs/results/relaxation-fast.md (and relaxation-fast_profile.png).
+Run: python benchmarks/star_relaxation.py [--n 10000 100000] [--method shift|damped]
+     [--compare] [--reuse]
 """
 
 import argparse
@@ -29,18 +34,21 @@ RELAX_TDYN = 10.0
 EQUILIBRIUM_TDYN = 20.0
 DAMPING = 2.0  # the engine default (docs/decisions/star-relaxation.md)
 EKIN_STOP = 1e-4
+SHIFT_STOP = None  # None: the engine's default
 #: --isentropic: damped relaxation after the entropy reset, in t_dyn
 RESET_RELAX_TDYN = 3.0
 TARGETS = dict(profile=0.05, central=0.05, e_grav=0.02, central_drift=0.02,
                energy_drift=0.005, mass_inside=0.999)
 
 
-def groups(out, ic_file, t_end_tdyn, damping, ekin_stop, numerics):
+def groups(out, ic_file, t_end_tdyn, damping, ekin_stop, numerics, method="damped"):
     t = val.SOLAR_TDYN_S
     g = {"run": {"scene": "relax", "output_dir": str(out), "t_end": t_end_tdyn * t,
                  "t_unit": "s", "dt_output": t, "dt_checkpoint": 100 * t, "overwrite": True},
          "star": {"mass_msun": 1.0, "radius_rsun": 1.0, "gamma": GAMMA, "ic_file": str(ic_file)},
-         "relax": {"damping": damping, "ekin_stop": ekin_stop}}
+         "relax": {"method": method, "damping": damping, "ekin_stop": ekin_stop}}
+    if method == "shift" and SHIFT_STOP is not None:
+        g["relax"]["shift_stop"] = SHIFT_STOP
     if numerics:
         g["numerics"] = numerics
     return g
@@ -68,9 +76,11 @@ def isentropic_copy(relaxed: Path, path: Path, prof: dict) -> Path:
 
 
 def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibrium: bool,
-             isentropic: bool = False) -> dict:
+             isentropic: bool = False, method: str = "damped") -> dict:
     base = out_root / f"n{n}"
     work = out_root / f"n{n}_isentropic" if isentropic else base
+    if method == "shift":
+        work = out_root / f"n{n}_shift"
     work.mkdir(parents=True, exist_ok=True)
     relax_out, eq_out = work / "relax", work / "equilibrium"
     walls = {}
@@ -86,7 +96,7 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
         val.placed_star(work / "placed.h5", n)
         walls["relax"] = val.run_scene(val.write_namelist(
             work / "relax.nml", groups(relax_out, work / "placed.h5", RELAX_TDYN, DAMPING,
-                                       EKIN_STOP, numerics)))
+                                       EKIN_STOP, numerics, method)))
     if not skip_equilibrium and not (reuse and (eq_out / "timing.json").exists()):
         walls["equilibrium"] = val.run_scene(val.write_namelist(
             work / "equilibrium.nml", equilibrium_groups(eq_out, relax_out / "relaxed_star.h5",
@@ -94,7 +104,7 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
     prof = star.polytrope_profile(GAMMA)
     _, relaxed = snapshot.read_snapshot(relax_out / "relaxed_star.h5")
     e_relax = val.read_evolution(relax_out)
-    res = dict(n=n, prof=prof, relaxed=relaxed,
+    res = dict(n=n, method=method, prof=prof, relaxed=relaxed,
                relax_wall=walls.get("relax", val.read_timing(relax_out)["total"]),
                relax_tdyn=float(e_relax["t"][-1]),  # evolution.csv: code time, t_dyn = 1
                relax_steps=val.read_timing(relax_out)["steps"],
@@ -135,18 +145,18 @@ def plot(results, path: Path) -> None:
     prof = results[0]["prof"]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.plot(prof["r"], prof["rho"], "k-", lw=1.5, label="Lane–Emden n = 1.5")
-    for res, colour in zip(results, ("C0", "C1", "C2")):
+    for res, colour in zip(results, ("C0", "C1", "C2", "C3", "C4", "C5")):
         f = res["relaxed"]
         r = np.linalg.norm(f["Coordinates"], axis=1)
         pick = np.random.default_rng(0).permutation(len(r))[:5000]
         ax.plot(r[pick], f["Density"][pick], ".", ms=1.5, color=colour, alpha=0.4,
-                label=f"relaxed, N = {res['n']}")
+                label=f"relaxed ({res['method']}), N = {res['n']}")
         if "eq_last" in res:
             g = res["eq_last"]
             rr = np.linalg.norm(g["Coordinates"] - g["Coordinates"].mean(0), axis=1)
             c, m, _ = val.binned_profile(rr, g["Density"], 1.1, 44)
             ax.plot(c, m, "-", color=colour, lw=1,
-                    label=f"N = {res['n']} after {res['eq_tdyn']:.0f} t_dyn undamped (binned)")
+                    label=f"N = {res['n']} ({res['method']}) after {res['eq_tdyn']:.0f} t_dyn undamped (binned)")
     ax.axvline(0.9, color="0.6", lw=0.8, ls=":")
     ax.set_xlabel("r / R*")
     ax.set_ylabel(r"$\rho$  [M*/R*³]")
@@ -162,7 +172,7 @@ def verdict(ok: bool) -> str:
 
 
 def main():
-    global EKIN_STOP, DAMPING
+    global EKIN_STOP, DAMPING, SHIFT_STOP
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[10_000])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -175,6 +185,13 @@ def main():
                     help=f"relaxation damping per t_dyn (default {DAMPING:g}, the engine's)")
     ap.add_argument("--ekin-stop", type=float, default=None,
                     help=f"relaxation stop on E_kin/abs(E_grav) (default {EKIN_STOP:g}, the engine's)")
+    ap.add_argument("--method", choices=("shift", "damped"), default="shift",
+                    help="relaxation method (&relax method; default shift, the engine's)")
+    ap.add_argument("--shift-stop", type=float, default=None,
+                    help="method shift: &relax shift_stop (default: the engine's)")
+    ap.add_argument("--compare", action="store_true",
+                    help="both methods, damped then shift, for each N in one sitting; "
+                         "writes docs/results/relaxation-fast.md")
     ap.add_argument("--isentropic", action="store_true",
                     help="experiment: reset u of the relaxed star to the polytrope's entropy at "
                          "the SPH density, relax 3 t_dyn more, then the equilibrium run")
@@ -184,14 +201,16 @@ def main():
         DAMPING = args.damping
     if args.ekin_stop is not None:
         EKIN_STOP = args.ekin_stop
+    SHIFT_STOP = args.shift_stop
+    methods = ("damped", "shift") if args.compare else (args.method,)
 
-    results = [run_star(n, args.out, args.reuse, numerics, n in args.no_equilibrium, args.isentropic)
-               for n in args.n]
+    results = [run_star(n, args.out, args.reuse, numerics, n in args.no_equilibrium, args.isentropic, method)
+               for n in args.n for method in methods]
     e_an = star.binding_energy_analytic(1.5)
     rows = []
     for r in results:
         c = r["central"]
-        rows.append((r["n"], f"{100 * r['profile']['sph']:.2f} ({verdict(r['profile']['sph'] < TARGETS['profile'])})",
+        rows.append((r["n"], r["method"], f"{100 * r['profile']['sph']:.2f} ({verdict(r['profile']['sph'] < TARGETS['profile'])})",
                      f"{100 * r['profile']['shells']:.2f}",
                      f"{100 * (c['sph'] / c['le'] - 1):+.2f} ({verdict(abs(c['sph'] / c['le'] - 1) < TARGETS['central'])})",
                      f"{100 * (c['sph'] / c['rho_c'] - 1):+.2f}",
@@ -200,16 +219,16 @@ def main():
                      f"{r['relax_tdyn']:.1f}", f"{r['ekin_ratio']:.1e}", r["relax_steps"],
                      f"{r['relax_wall']:.0f}"))
     relax_table = _record.md_table(
-        ["N", "L1 SPH rho, r < 0.9 R* %", "L1 shell-counted %",
+        ["N", "method", "L1 SPH rho, r < 0.9 R* %", "L1 shell-counted %",
          "rho_c: SPH / LE at same r − 1, %", "SPH / rho_c(LE) − 1, %",
-         f"E_grav (analytic {e_an:.4f})", "½ Σ m φ (snapshot)", "relaxed for t_dyn",
-         "E_kin/abs(E_grav) at end", "steps", "wall s to relax"], rows)
+         f"E_grav (analytic {e_an:.4f})", "½ Σ m φ (snapshot)", "relaxed for t_dyn (shift: iteration clock)",
+         "E_kin/abs(E_grav) at end", "steps (shift: iterations)", "wall s to relax"], rows)
     eq_rows = []
     for r in results:
         if "energy" not in r:
-            eq_rows.append((r["n"], "not run", "", "", "", "", ""))
+            eq_rows.append((r["n"], r["method"], "not run", "", "", "", "", ""))
             continue
-        eq_rows.append((r["n"], f"{r['eq_tdyn']:.1f}",
+        eq_rows.append((r["n"], r["method"], f"{r['eq_tdyn']:.1f}",
                         f"{100 * r['central_drift']:.2f} (final {100 * r['central_final']:+.2f}) ({verdict(r['central_drift'] < TARGETS['central_drift'])})",
                         f"{100 * r['central_trend']:+.2f} ({verdict(abs(r['central_trend']) < TARGETS['central_drift'])}), "
                         f"scatter {100 * r['central_scatter']:.2f}",
@@ -217,11 +236,12 @@ def main():
                         f"{100 * r['mass_inside_min']:.3f} (final {100 * r['mass_inside_final']:.3f}) ({verdict(r['mass_inside_min'] >= TARGETS['mass_inside'])})",
                         f"{r['eq_wall']:.0f}"))
     eq_table = _record.md_table(
-        ["N", "t_dyn run", "max central density excursion % (< 2)",
+        ["N", "relaxed by", "t_dyn run", "max central density excursion % (< 2)",
          "central density trend over the run % (< 2), and rms scatter about it %",
          "max total energy drift % (< 0.5)",
          "min mass inside 1.1 R* % (≥ 99.9)", "wall s"], eq_rows)
-    section = "star_isentropic" if args.isentropic else "star"
+    section = ("star_isentropic" if args.isentropic else "relaxation-fast" if args.compare
+               else "star_shift" if args.method == "shift" else "star")
     png = _record.RESULTS / f"{section}_profile.png"
     plot(results, png)
     print(relax_table)
@@ -230,18 +250,24 @@ def main():
 
     numerics_text = ", ".join(f"{k} = {v:g}" for k, v in numerics.items()) or "default numerics"
     title = ("Relaxed stars, experiment: entropy reset after relaxation" if args.isentropic
-             else "Relaxed solar-type stars, gamma = 5/3 (issue 4, items 2, 3, 4)")
+             else "Relaxation by displacement against damped relaxation, in one sitting (issue 13, item 4)"
+             if args.compare else "Relaxed solar-type stars, gamma = 5/3 (issue 4, items 2, 3, 4)")
     reset_text = (f"**Experiment (`--isentropic`)**: the relaxed star below is the standard one "
                   f"with u reset to u = K rho_SPH^(gamma−1)/(gamma−1) (K of Lane–Emden), then "
                   f"relaxed {RESET_RELAX_TDYN:g} t_dyn more with damping; the 'relaxed for' and wall "
                   f"columns count only that second relaxation.\n" if args.isentropic else "")
+    shift_text = (f"method `shift` with shift_stop = {SHIFT_STOP:g}" if SHIFT_STOP is not None
+                  else "method `shift` with the engine's shift_stop")
+    damped_text = (f"method `damped` with damping = {DAMPING} per t_dyn, ekin_stop = {EKIN_STOP:g} "
+                   f"(not before 3 t_dyn)")
+    methods_text = " and, separately, ".join(shift_text if m == "shift" else damped_text for m in methods)
     text = f"""## {title}
 
 {_record.provenance()}
 
 {reset_text}
 Set-up: `pytdek.star.polytrope_particles(N)` (stretched FCC lattice), scene `relax` with
-damping = {DAMPING} per t_dyn, ekin_stop = {EKIN_STOP:g} (not before 3 t_dyn), at most
+{methods_text}, at most
 {RELAX_TDYN:g} t_dyn (as the star cache does), {numerics_text}; then the relaxed star
 for {EQUILIBRIUM_TDYN:g} t_dyn without damping and with the full energy equation (scene `gas`,
 as a disruption run evolves it; scene `relax` would hold the entropy fixed). Solar star: t_dyn = {val.SOLAR_TDYN_S:.1f} s;
@@ -266,7 +292,8 @@ Relaxed star:
 
 Figure: `docs/results/{section}_profile.png`.
 """
-    _record.write_section(section, text)
+    _record.write_section(section, text,
+                          _record.RESULTS / "relaxation-fast.md" if args.compare else _record.RECORD)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ from pathlib import Path
 
 from .engine import EngineError, resolved_parameters, run_engine
 
-#: how long a cached star is relaxed (dynamical times) and its damping, unless &relax says otherwise
+#: the longest a cached star is relaxed (dynamical times); &relax (method and its stop) decides
+#: when it is relaxed before that
 CACHE_RELAX_DYNAMICAL_TIMES = 10.0
 KERNEL_NAME = "cubic-spline"
 
@@ -48,6 +49,7 @@ def relaxed_star(params: dict) -> Path:
     st = params["star"]
     key = cached_star_key(params)
     n, gamma = key["n_particles"], key["gamma"]
+    rx = params["relax"]
 
     def build():
         with tempfile.TemporaryDirectory(prefix="tdek-relax-") as tmp:
@@ -62,8 +64,10 @@ def relaxed_star(params: dict) -> Path:
                 f"     dt_checkpoint = {CACHE_RELAX_DYNAMICAL_TIMES * t_dyn_s} /\n"
                 f"&star mass_msun = {st['mass_msun']} radius_rsun = {st['radius_rsun']} gamma = {gamma}\n"
                 f"      n_particles = {n} ic_file = '{placed}' /\n"
-                f"&relax damping = {params['relax']['damping']} ekin_stop = {params['relax']['ekin_stop']} /\n")
-            _say(f"relaxing a star of {n} particles for up to {CACHE_RELAX_DYNAMICAL_TIMES:g} dynamical times")
+                f"&relax method = '{rx['method']}' damping = {rx['damping']} ekin_stop = {rx['ekin_stop']}\n"
+                f"       shift_stop = {rx['shift_stop']} /\n")
+            _say(f"relaxing a star of {n} particles ({rx['method']}) for up to "
+                 f"{CACHE_RELAX_DYNAMICAL_TIMES:g} dynamical times")
             run_engine([nml])
             return snapshot.read_snapshot(out / "relaxed_star.h5")
 
@@ -77,7 +81,8 @@ def cached_star_key(params: dict) -> dict:
     st = params["star"]
     # the namelist's 1.6666667 and 5/3 are the same star: the key uses 6 significant digits
     return {"mass": 1.0, "radius": 1.0, "gamma": float(f"{float(st['gamma']):.6g}"),
-            "n_particles": int(st["n_particles"]), "kernel": KERNEL_NAME}
+            "n_particles": int(st["n_particles"]), "kernel": KERNEL_NAME,
+            "relaxation": str(params["relax"]["method"]).strip()}
 
 
 def _dynamical_time_s(mass_msun: float, radius_rsun: float) -> float:

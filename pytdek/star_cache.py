@@ -1,8 +1,8 @@
 """A cache of relaxed stars, so that a survey of many disruptions relaxes each star once.
 
 A relaxed star is a snapshot file (layout of :mod:`pytdek.snapshot`) keyed by
-(M*, R*, gamma, N, kernel name, code version). The key is the SHA-256 of a canonical
-JSON record of those six values (floats by ``repr``, which round-trips exactly); the
+(M*, R*, gamma, N, kernel name, code version, relaxation method). The key is the SHA-256
+of a canonical JSON record of those seven values (floats by ``repr``, which round-trips exactly); the
 file is ``<cache dir>/star_<key[:20]>.h5`` and its header repeats the record, which
 :func:`lookup` checks, so a hash collision or a foreign file is a miss, never a wrong star.
 
@@ -56,7 +56,11 @@ def code_version() -> str:
         return "unknown"
 
 
-def _record(mass, radius, gamma, n_particles, kernel, version) -> str:
+#: the engine's default relaxation method (&relax method), the one the pipeline uses
+DEFAULT_RELAXATION = "shift"
+
+
+def _record(mass, radius, gamma, n_particles, kernel, version, relaxation=DEFAULT_RELAXATION) -> str:
     rec = {
         "mass": repr(float(mass)),
         "radius": repr(float(radius)),
@@ -64,6 +68,7 @@ def _record(mass, radius, gamma, n_particles, kernel, version) -> str:
         "n_particles": int(n_particles),
         "kernel": str(kernel),
         "version": code_version() if version is None else str(version),
+        "relaxation": str(relaxation),
     }
     if not (float(mass) > 0 and float(radius) > 0 and float(gamma) > 1 and int(n_particles) > 0):
         raise ValueError(f"star cache key: need mass > 0, radius > 0, gamma > 1, "
@@ -72,25 +77,26 @@ def _record(mass, radius, gamma, n_particles, kernel, version) -> str:
 
 
 def star_key(mass: float, radius: float, gamma: float, n_particles: int, kernel: str,
-             version: str | None = None) -> str:
-    """SHA-256 (hex) of the canonical record of the six key values."""
-    return hashlib.sha256(_record(mass, radius, gamma, n_particles, kernel, version)
+             version: str | None = None, relaxation: str = DEFAULT_RELAXATION) -> str:
+    """SHA-256 (hex) of the canonical record of the seven key values."""
+    return hashlib.sha256(_record(mass, radius, gamma, n_particles, kernel, version, relaxation)
                           .encode()).hexdigest()
 
 
 def cache_path(mass: float, radius: float, gamma: float, n_particles: int, kernel: str,
-               version: str | None = None, cache_dir: str | os.PathLike | None = None) -> Path:
+               version: str | None = None, cache_dir: str | os.PathLike | None = None,
+               relaxation: str = DEFAULT_RELAXATION) -> Path:
     """Where the relaxed star of this key lives (whether or not it exists yet)."""
     root = default_cache_dir() if cache_dir is None else Path(cache_dir)
-    key = star_key(mass, radius, gamma, n_particles, kernel, version)
+    key = star_key(mass, radius, gamma, n_particles, kernel, version, relaxation)
     return root / f"star_{key[:_KEY_CHARS]}.h5"
 
 
 def lookup(mass: float, radius: float, gamma: float, n_particles: int, kernel: str,
-           version: str | None = None, cache_dir: str | os.PathLike | None = None
-           ) -> Path | None:
+           version: str | None = None, cache_dir: str | os.PathLike | None = None,
+           relaxation: str = DEFAULT_RELAXATION) -> Path | None:
     """The cached file of this key, or None if absent, unreadable or of another record."""
-    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir)
+    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir, relaxation)
     if not path.is_file():
         return None
     try:
@@ -101,7 +107,7 @@ def lookup(mass: float, radius: float, gamma: float, n_particles: int, kernel: s
         return None
     if isinstance(stored, bytes):
         stored = stored.decode()
-    if stored != _record(mass, radius, gamma, n_particles, kernel, version):
+    if stored != _record(mass, radius, gamma, n_particles, kernel, version, relaxation):
         return None
     if n_rows != int(n_particles):
         return None
@@ -110,10 +116,10 @@ def lookup(mass: float, radius: float, gamma: float, n_particles: int, kernel: s
 
 def store(header: dict, fields: dict, mass: float, radius: float, gamma: float,
           n_particles: int, kernel: str, version: str | None = None,
-          cache_dir: str | os.PathLike | None = None) -> Path:
+          cache_dir: str | os.PathLike | None = None, relaxation: str = DEFAULT_RELAXATION) -> Path:
     """Write a relaxed star (snapshot header and fields) under its key; returns the path."""
-    rec = _record(mass, radius, gamma, n_particles, kernel, version)
-    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir)
+    rec = _record(mass, radius, gamma, n_particles, kernel, version, relaxation)
+    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir, relaxation)
     info = json.loads(rec)
     hdr = dict(header)
     hdr.update({_RECORD_ATTR: rec, "StarMass": float(mass), "StarRadius": float(radius),
@@ -125,16 +131,17 @@ def store(header: dict, fields: dict, mass: float, radius: float, gamma: float,
 def get_or_build(builder: Callable[[], tuple[dict, dict]], mass: float, radius: float,
                  gamma: float, n_particles: int, kernel: str, version: str | None = None,
                  cache_dir: str | os.PathLike | None = None,
-                 progress: Callable[[str], None] | None = print) -> tuple[Path, bool]:
+                 progress: Callable[[str], None] | None = print,
+                 relaxation: str = DEFAULT_RELAXATION) -> tuple[Path, bool]:
     """Return (path, served_from_cache). On a miss ``builder()`` must return the relaxed
     star as (header, fields); it is stored and its path returned. The build runs under the
     entry's file lock: another caller of the same key waits, then is served the file."""
-    found = lookup(mass, radius, gamma, n_particles, kernel, version, cache_dir)
+    found = lookup(mass, radius, gamma, n_particles, kernel, version, cache_dir, relaxation)
     if found is not None:
         if progress:
             progress(f"star cache: hit {found}")
         return found, True
-    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir)
+    path = cache_path(mass, radius, gamma, n_particles, kernel, version, cache_dir, relaxation)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(_LOCK_SUFFIX), "a") as lock:
         try:
@@ -143,16 +150,17 @@ def get_or_build(builder: Callable[[], tuple[dict, dict]], mass: float, radius: 
             if progress:
                 progress(f"star cache: waiting for another process building {path.name}")
             fcntl.flock(lock, fcntl.LOCK_EX)
-        found = lookup(mass, radius, gamma, n_particles, kernel, version, cache_dir)
+        found = lookup(mass, radius, gamma, n_particles, kernel, version, cache_dir, relaxation)
         if found is not None:  # built by the process we waited for
             if progress:
                 progress(f"star cache: hit {found}")
             return found, True
         if progress:
             progress(f"star cache: miss; building star M={mass} R={radius} gamma={gamma} "
-                     f"N={n_particles} kernel={kernel}")
+                     f"N={n_particles} kernel={kernel} relaxation={relaxation}")
         header, fields = builder()
-        path = store(header, fields, mass, radius, gamma, n_particles, kernel, version, cache_dir)
+        path = store(header, fields, mass, radius, gamma, n_particles, kernel, version, cache_dir,
+                     relaxation)
         if progress:
             progress(f"star cache: stored {path}")
         return path, False

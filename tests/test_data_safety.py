@@ -396,7 +396,7 @@ def test_sigterm_stops_an_sph_run_within_seconds_even_far_from_an_output(tmp_pat
     text = namelist(run={"scene": "relax", "output_dir": str(tmp_path / "out"), "t_end": 12.0, "t_unit": "hr",
                          "dt_output": 12.0, "dt_checkpoint": 12.0},
                     star={"ic_file": str(tmp_path / "star.h5"), "n_particles": 1000},
-                    relax={"damping": 0.0, "ekin_stop": 0.0})
+                    relax={"method": "damped", "damping": 0.0, "ekin_stop": 0.0})
     (tmp_path / "run.nml").write_text(text)
     run = subprocess.Popen([str(engine_path()), str(tmp_path / "run.nml")], stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True)

@@ -24,7 +24,7 @@ def sph_run(tmp_path_factory):
     groups = {"run": {"scene": "relax", "output_dir": str(d / "out"), "t_end": 1.0 * T_DYN_S, "t_unit": "s",
                       "dt_output": 0.5 * T_DYN_S, "dt_checkpoint": 0.5 * T_DYN_S},
               "star": {"ic_file": str(d / "placed.h5")},
-              "relax": {"damping": 1.0, "ekin_stop": 0.0}}
+              "relax": {"method": "damped", "damping": 1.0, "ekin_stop": 0.0}}
     result = run_engine_nml(d, namelist(**groups))
     assert result.returncode == 0, result.stderr
     return d / "out"

@@ -25,7 +25,7 @@ def relax_groups(out, ic_file, t_end_tdyn, damping, **numerics):
         "run": {"scene": "relax", "output_dir": str(out), "t_end": t_end_tdyn * t_dyn_s, "t_unit": "s",
                 "dt_output": t_dyn_s, "dt_checkpoint": 2 * t_dyn_s},
         "star": {"ic_file": str(ic_file)},
-        "relax": {"damping": damping, "ekin_stop": 0.0},
+        "relax": {"method": "damped", "damping": damping, "ekin_stop": 0.0},
     }
     if numerics:
         groups["numerics"] = numerics

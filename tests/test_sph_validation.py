@@ -125,7 +125,7 @@ def star_runs(tmp_path_factory):
         return {"run": {"scene": "relax", "output_dir": str(out), "t_end": t_end * t, "t_unit": "s",
                         "dt_output": t, "dt_checkpoint": 100 * t},
                 "star": {"ic_file": str(ic)},
-                "relax": {"damping": damping, "ekin_stop": 0.0}}
+                "relax": {"method": "damped", "damping": damping, "ekin_stop": 0.0}}
 
     val.run_scene(val.write_namelist(d / "relax.nml", groups(d / "relax", d / "placed.h5",
                                                              STAR_RELAX_TDYN, 0.5)))

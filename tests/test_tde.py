@@ -23,7 +23,7 @@ def relaxed_star(tmp_path_factory):
     t_dyn = 1593.3
     groups = {"run": {"scene": "relax", "output_dir": str(d / "out"), "t_end": 6 * t_dyn, "t_unit": "s",
                       "dt_output": t_dyn, "dt_checkpoint": 10 * t_dyn},
-              "star": {"ic_file": str(d / "placed.h5")}, "relax": {"damping": 1.0, "ekin_stop": 0.0}}
+              "star": {"ic_file": str(d / "placed.h5")}, "relax": {"method": "damped", "damping": 1.0, "ekin_stop": 0.0}}
     result = run_engine_nml(d, namelist(**groups))
     assert result.returncode == 0, result.stderr
     return d / "out" / "relaxed_star.h5"

@@ -2,22 +2,27 @@
 !! &relax method = 'shift'; docs/decisions/star-relaxation-shift.md).
 !!
 !! The idea is that of Phantom's relax-o-matic (Lau et al. 2022, MNRAS 516, 4669), written
-!! here from its description: the particles carry no velocity; every iteration evaluates
-!! density, pressure and self-gravity of all particles at their current positions, with
-!! the specific entropy held at the star's K (u = K rho^(gamma-1)/(gamma-1), as in the damped
-!! relaxation), and moves each particle by the distance a free particle starting at rest
-!! would cover under its acceleration in its own step,
-!!     dx_i = 1/2 a_i dt_i^2,   dt_i = min(C h_i / c_s,i , eta (h_i / |a_i|)^(1/2)),
-!! with C = &timestep courant and eta = &timestep eta_force, and |dx_i| at most
-!! max_shift_fraction h_i. Without velocities there is no viscosity and nothing to damp; the
-!! fixed point is a = 0, the SPH hydrostatic equilibrium of that entropy profile.
-!! The step is a preconditioned gradient descent: the local (lattice) modes, whose
-!! frequency is ~c_s/h, relax in a few iterations; global modes barely move, so the
-!! stretched-lattice placement must already carry the profile (docs/decisions/star-setup.md).
+!! here from its description: every iteration evaluates density, pressure and self-gravity
+!! of all particles at their current positions, with no viscosity (the SPH sums see the
+!! particles at rest) and the specific entropy held at the star's K
+!! (u = K rho^(gamma-1)/(gamma-1), as in the damped relaxation), and moves each particle by
+!!     dx_i = v_i tau_i,   v_i <- beta_i v_i + a_i tau_i,   beta_i = max(0, 1 - k tau_i),
+!!     tau_i = dt_i / sqrt(2),   dt_i = min(C h_i / c_s,i , C (h_i / |a_i|)^(1/2)),
+!! with C = shift_courant (not &numerics courant: the relaxed star, and so the star cache,
+!! must not depend on the evolution's step factors), k = &relax shift_damping per t_dyn
+!! (in sph_config_t damping), and
+!! |dx_i| at most max_shift_fraction h_i. With v = 0 before every kick (k tau >= 1) this is
+!! the plain shift dx = 1/2 a dt^2 of a particle starting at rest: a preconditioned
+!! gradient descent that relaxes the local (lattice) modes, of frequency ~c_s/h, in a few
+!! iterations but leaves the global ones (the star's fundamental mode, omega ~ 2/t_dyn)
+!! almost where the placement put them. The memory beta (heavy-ball momentum; damped
+!! dynamics on each particle's own step, without viscosity and with global iterations)
+!! brings the global modes down too, at k near their critical damping. The fixed point is
+!! a = 0, v = 0: the SPH hydrostatic equilibrium of that entropy.
 !!
 !! Convergence: the mass-weighted rms of |dx_i| / h_i of one iteration (before the cap);
 !! the run stops when it falls below &relax shift_stop. The run's clock advances by the
-!! global step min_i dt_i per iteration, so that t_end and the output cadence of the
+!! global step min_i tau_i per iteration, so that t_end and the output cadence of the
 !! namelist keep a meaning (an upper bound on the iterations).
 module relax_shift
    use kinds, only: dp
@@ -26,12 +31,19 @@ module relax_shift
    use sph_evolve, only: sph_config_t, evaluate_forces
    use eos, only: eos_sound_speed
    use timing
+   use signals, only: signal_received
    implicit none
    private
 
    !> no displacement longer than this fraction of h in one iteration (a particle of a
    !! badly placed star must not jump past its neighbours)
    real(dp), parameter :: max_shift_fraction = 0.2_dp
+   !> the step factor C of dt_i: the displacement grows as C^2; measured at N = 1e3 and 1e4
+   !! (docs/decisions/star-relaxation-shift.md): 0.3 (the evolution's Courant factor) needs
+   !! about 60 iterations to reach the rms shift that 0.9 reaches in 10
+   real(dp), parameter :: shift_courant = 0.9_dp
+   !> tau = dt / sqrt(2): a kick a tau and a drift of tau from rest move 1/2 a dt^2
+   real(dp), parameter :: inverse_sqrt2 = 0.70710678118654752_dp
 
    !> where a shift relaxation stands between iterations
    type, public :: shift_state_t
@@ -39,7 +51,7 @@ module relax_shift
       logical :: measured = .false.
       logical :: converged = .false.
       real(dp) :: rms = huge(1.0_dp)       !< mass-weighted rms |dx|/h of the last measurement
-      real(dp) :: dt_global = 0.0_dp       !< min_i dt_i of the last measurement
+      real(dp) :: dt_global = 0.0_dp       !< min_i tau_i of the last measurement
       integer :: iterations = 0            !< displacements applied so far in this run
    end type shift_state_t
 
@@ -49,7 +61,9 @@ contains
 
    !> shift iterations until the clock has advanced by dt_sync or the star has converged
    !! (rms |dx|/h < shift_stop: state%converged, the particles left at the measured
-   !! positions); elapsed: the clock's advance. ierr /= 0: the force evaluation failed (msg)
+   !! positions); elapsed: the clock's advance, less than dt_sync also when a stop was
+   !! requested (SIGTERM, SIGINT: the run loop checkpoints and stops after the current
+   !! iteration). ierr /= 0: the force evaluation failed (msg)
    subroutine relax_shift_interval(cfg, parts, t, timer, dt_sync, shift_stop, state, elapsed, ierr, msg)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
@@ -77,12 +91,13 @@ contains
          elapsed = elapsed + min(state%dt_global, dt_sync - elapsed)
          timer%steps = timer%steps + 1
          timer%particle_updates = timer%particle_updates + parts%n
+         if (signal_received() /= 0) return
       end do
    end subroutine relax_shift_interval
 
-   !> forces of every particle at rest at the current positions (entropy K), the wanted
-   !! displacement 1/2 a dt^2 of each (in parts%vhalf, before the cap), its mass-weighted
-   !! rms in units of h, and the global step min dt_i
+   !> forces of every particle at the current positions (entropy K, no viscosity), the
+   !! damped kick of its velocity and its wanted displacement v tau (in parts%vhalf, before
+   !! the cap), their mass-weighted rms in units of h, and the global step min tau_i
    subroutine relax_shift_measure(cfg, parts, t, timer, rms, dt_global, ierr, msg)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
@@ -92,12 +107,11 @@ contains
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
       integer :: k, n
-      real(dp) :: dt, amag, cs, sum_m, sum_m2
+      real(dp) :: dt, tau, amag, cs, sum_m, sum_m2
       n = parts%n
       rms = huge(1.0_dp)
       dt_global = 0.0_dp
-      parts%vel(:, 1:n) = 0.0_dp
-      parts%vpred(:, 1:n) = 0.0_dp
+      parts%vpred(:, 1:n) = 0.0_dp   ! the SPH sums see the particles at rest: no viscosity
       parts%upred(1:n) = parts%u(1:n)
       parts%active(1:n) = .true.
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_dp, ierr, msg)
@@ -106,7 +120,8 @@ contains
       dt_global = huge(1.0_dp)
       sum_m = 0.0_dp
       sum_m2 = 0.0_dp
-      !$omp parallel do schedule(static) private(dt, amag, cs) reduction(min:dt_global) reduction(+:sum_m, sum_m2)
+      !$omp parallel do schedule(static) private(dt, tau, amag, cs) reduction(min:dt_global) &
+      !$omp reduction(+:sum_m, sum_m2)
       do k = 1, n
          parts%u(k) = parts%upred(k)
          parts%rho(k) = parts%density_sph(k)
@@ -114,11 +129,13 @@ contains
          amag = norm2(parts%acc(:, k))
          cs = eos_sound_speed(cfg%gamma, parts%u(k))
          dt = huge(1.0_dp)
-         if (cs > 0.0_dp) dt = cfg%timestep%courant*parts%h(k)/cs
-         if (amag > 0.0_dp) dt = min(dt, cfg%timestep%eta_force*sqrt(parts%h(k)/amag))
+         if (cs > 0.0_dp) dt = shift_courant*parts%h(k)/cs
+         if (amag > 0.0_dp) dt = min(dt, shift_courant*sqrt(parts%h(k)/amag))
          if (dt == huge(1.0_dp)) dt = 0.0_dp   ! no pressure and no force: nothing moves it
-         parts%vhalf(:, k) = 0.5_dp*parts%acc(:, k)*dt**2
-         if (dt > 0.0_dp) dt_global = min(dt_global, dt)
+         tau = inverse_sqrt2*dt
+         parts%vel(:, k) = max(0.0_dp, 1.0_dp - cfg%damping*tau)*parts%vel(:, k) + tau*parts%acc(:, k)
+         parts%vhalf(:, k) = tau*parts%vel(:, k)
+         if (tau > 0.0_dp) dt_global = min(dt_global, tau)
          sum_m = sum_m + parts%mass(k)
          sum_m2 = sum_m2 + parts%mass(k)*(norm2(parts%vhalf(:, k))/parts%h(k))**2
       end do
@@ -129,7 +146,8 @@ contains
    end subroutine relax_shift_measure
 
    !> move every particle by its wanted displacement (parts%vhalf of relax_shift_measure),
-   !! capped at max_shift_fraction h, less the mass-weighted mean (the centre of mass stays)
+   !! capped at max_shift_fraction h (its velocity with it), less the mass-weighted mean
+   !! (the centre of mass stays)
    subroutine relax_shift_apply(parts)
       type(particles_t), intent(inout) :: parts
       integer :: k, n
@@ -142,7 +160,10 @@ contains
       do k = 1, n
          length = norm2(parts%vhalf(:, k))
          cap = max_shift_fraction*parts%h(k)
-         if (length > cap) parts%vhalf(:, k) = parts%vhalf(:, k)*(cap/length)
+         if (length > cap) then
+            parts%vhalf(:, k) = parts%vhalf(:, k)*(cap/length)
+            parts%vel(:, k) = parts%vel(:, k)*(cap/length)
+         end if
          mx = mx + parts%mass(k)*parts%vhalf(1, k)
          my = my + parts%mass(k)*parts%vhalf(2, k)
          mz = mz + parts%mass(k)*parts%vhalf(3, k)

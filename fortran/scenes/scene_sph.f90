@@ -135,6 +135,7 @@ contains
          self%ekin_stop = p%relax%ekin_stop
          self%shift = p%relax%method == 'shift'
          self%shift_stop = p%relax%shift_stop
+         if (self%shift) self%cfg%damping = p%relax%shift_damping
          self%cfg%isentropic_k = polytropic_constant(parts, p%star%gamma)
          self%t_unit_code = time_unit_seconds(p%run%t_unit, p%units)/star_units%time_s
       case ('tde')

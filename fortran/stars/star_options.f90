@@ -21,6 +21,7 @@ module star_options
       real(dp) :: damping = 2.0_dp
       real(dp) :: ekin_stop = 1.0e-4_dp
       real(dp) :: shift_stop = 1.0e-4_dp
+      real(dp) :: shift_damping = 4.0_dp
    end type relax_options_t
 
    public :: star_options_register, relax_options_register
@@ -46,9 +47,10 @@ contains
       type(option_registry_t), intent(inout) :: reg
       type(relax_options_t), target, intent(inout) :: o
       call reg%add_string('relax', 'method', o%method, 'shift', &
-                          '`shift`: particles at rest moved by 1/2 a dt^2 each iteration, entropy fixed, '// &
-                          'until `shift_stop` (a 10^5-particle star in minutes); `damped`: evolved with the '// &
-                          'damping `damping` until `ekin_stop` (docs/decisions/star-relaxation-shift.md)', &
+                          '`shift`: global iterations of damped kicks and drifts on each particle''s own '// &
+                          'step, no viscosity, entropy fixed, until `shift_stop` (a 10^5-particle star in '// &
+                          'minutes); `damped`: the star evolved on block steps with viscosity and the '// &
+                          'damping until `ekin_stop` (docs/decisions/star-relaxation-shift.md)', &
                           choices=relax_method_names)
       call reg%add_real('relax', 'damping', o%damping, '2.0', &
                         'method `damped`: damping rate k per dynamical time t_dyn = (R*^3/GM*)^(1/2): '// &
@@ -61,6 +63,10 @@ contains
       call reg%add_real('relax', 'shift_stop', o%shift_stop, '1.0e-4', &
                         'method `shift`: stop when the mass-weighted rms displacement of one iteration, '// &
                         'in units of h, is below this (0: run to `run.t_end`)', unit='h', ge='0')
+      call reg%add_real('relax', 'shift_damping', o%shift_damping, '4.0', &
+                        'method `shift`: damping k per t_dyn of the iterations'' velocity memory, '// &
+                        'v <- max(0, 1 - k tau) v + a tau; 4 is near critical for the fundamental mode; '// &
+                        'a large k gives the plain shift 1/2 a dt^2 from rest', unit='1/t_dyn', ge='0')
    end subroutine relax_options_register
 
 end module star_options

@@ -12,7 +12,8 @@ Lane–Emden n = 1.5 (G = M* = R* = 1):
 - 20 t_dyn undamped: central density drift (< 2 %), total energy drift (< 0.5 %),
   mass fraction inside 1.1 R* (>= 99.9 %).
 
-Writes docs/results/sph_validation.md (section star, or star_shift) and
+Writes docs/results/sph_validation.md (section star; with `--method shift` the section
+relaxation-fast-shift of docs/results/relaxation-fast.md) and
 docs/results/star_profile.png; with `--compare` both methods, one after the other in one
 sitting, into docs/results/relaxation-fast.md (and relaxation-fast_profile.png).
 Run: python benchmarks/star_relaxation.py [--n 10000 100000] [--method shift|damped]
@@ -20,6 +21,7 @@ Run: python benchmarks/star_relaxation.py [--n 10000 100000] [--method shift|dam
 """
 
 import argparse
+import resource
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +77,12 @@ def isentropic_copy(relaxed: Path, path: Path, prof: dict) -> Path:
     return snapshot.write_snapshot(path, header, f)
 
 
+def child_cpu_seconds() -> float:
+    """user + system CPU seconds of the finished child processes (the engine runs)"""
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
 def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibrium: bool,
              isentropic: bool = False, method: str = "damped") -> dict:
     base = out_root / f"n{n}"
@@ -94,9 +102,11 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
                                        0.0, numerics)))
     elif not (reuse and (relax_out / "relaxed_star.h5").exists()):
         val.placed_star(work / "placed.h5", n)
+        cpu0 = child_cpu_seconds()
         walls["relax"] = val.run_scene(val.write_namelist(
             work / "relax.nml", groups(relax_out, work / "placed.h5", RELAX_TDYN, DAMPING,
                                        EKIN_STOP, numerics, method)))
+        (work / "relax_cpu_seconds.txt").write_text(f"{child_cpu_seconds() - cpu0:.1f}\n")
     if not skip_equilibrium and not (reuse and (eq_out / "timing.json").exists()):
         walls["equilibrium"] = val.run_scene(val.write_namelist(
             work / "equilibrium.nml", equilibrium_groups(eq_out, relax_out / "relaxed_star.h5",
@@ -108,6 +118,8 @@ def run_star(n: int, out_root: Path, reuse: bool, numerics: dict, skip_equilibri
                relax_wall=walls.get("relax", val.read_timing(relax_out)["total"]),
                relax_tdyn=float(e_relax["t"][-1]),  # evolution.csv: code time, t_dyn = 1
                relax_steps=val.read_timing(relax_out)["steps"],
+               relax_cpu=(float((work / "relax_cpu_seconds.txt").read_text())
+                          if (work / "relax_cpu_seconds.txt").exists() else float("nan")),
                profile=val.star_profile_l1(relaxed, prof),
                central=val.central_density(relaxed, prof),
                e_grav=float(e_relax["e_grav"][-1]),
@@ -217,12 +229,13 @@ def main():
                      f"{r['e_grav']:.4f}, {100 * (r['e_grav'] / e_an - 1):+.2f} % ({verdict(abs(r['e_grav'] / e_an - 1) < TARGETS['e_grav'])})",
                      f"{r['e_grav_pot']:.4f}",
                      f"{r['relax_tdyn']:.1f}", f"{r['ekin_ratio']:.1e}", r["relax_steps"],
-                     f"{r['relax_wall']:.0f}"))
+                     f"{r['relax_wall']:.0f}", f"{r['relax_cpu']:.0f}"))
     relax_table = _record.md_table(
         ["N", "method", "L1 SPH rho, r < 0.9 R* %", "L1 shell-counted %",
          "rho_c: SPH / LE at same r − 1, %", "SPH / rho_c(LE) − 1, %",
          f"E_grav (analytic {e_an:.4f})", "½ Σ m φ (snapshot)", "relaxed for t_dyn (shift: iteration clock)",
-         "E_kin/abs(E_grav) at end", "steps (shift: iterations)", "wall s to relax"], rows)
+         "E_kin/abs(E_grav) at end", "steps (shift: iterations)", "wall s to relax",
+         "CPU s to relax (user + system)"], rows)
     eq_rows = []
     for r in results:
         if "energy" not in r:
@@ -241,7 +254,7 @@ def main():
          "max total energy drift % (< 0.5)",
          "min mass inside 1.1 R* % (≥ 99.9)", "wall s"], eq_rows)
     section = ("star_isentropic" if args.isentropic else "relaxation-fast" if args.compare
-               else "star_shift" if args.method == "shift" else "star")
+               else "relaxation-fast-shift" if args.method == "shift" else "star")
     png = _record.RESULTS / f"{section}_profile.png"
     plot(results, png)
     print(relax_table)
@@ -251,7 +264,8 @@ def main():
     numerics_text = ", ".join(f"{k} = {v:g}" for k, v in numerics.items()) or "default numerics"
     title = ("Relaxed stars, experiment: entropy reset after relaxation" if args.isentropic
              else "Relaxation by displacement against damped relaxation, in one sitting (issue 13, item 4)"
-             if args.compare else "Relaxed solar-type stars, gamma = 5/3 (issue 4, items 2, 3, 4)")
+             if args.compare else "Relaxation by displacement (method shift)" if args.method == "shift"
+             else "Relaxed solar-type stars, gamma = 5/3 (issue 4, items 2, 3, 4)")
     reset_text = (f"**Experiment (`--isentropic`)**: the relaxed star below is the standard one "
                   f"with u reset to u = K rho_SPH^(gamma−1)/(gamma−1) (K of Lane–Emden), then "
                   f"relaxed {RESET_RELAX_TDYN:g} t_dyn more with damping; the 'relaxed for' and wall "
@@ -293,7 +307,8 @@ Relaxed star:
 Figure: `docs/results/{section}_profile.png`.
 """
     _record.write_section(section, text,
-                          _record.RESULTS / "relaxation-fast.md" if args.compare else _record.RECORD)
+                          _record.RESULTS / "relaxation-fast.md" if section.startswith("relaxation-fast")
+                          else _record.RECORD)
 
 
 if __name__ == "__main__":

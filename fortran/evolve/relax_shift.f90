@@ -20,10 +20,11 @@
 !! brings the global modes down too, at k near their critical damping. The fixed point is
 !! a = 0, v = 0: the SPH hydrostatic equilibrium of that entropy.
 !!
-!! Convergence: the mass-weighted rms of |dx_i| / h_i of one iteration (before the cap);
-!! the run stops when it falls below &relax shift_stop. The run's clock advances by the
-!! global step min_i tau_i per iteration, so that t_end and the output cadence of the
-!! namelist keep a meaning (an upper bound on the iterations).
+!! The run's clock advances by the global step min_i tau_i per iteration, so that t_end and
+!! the output cadence of the namelist keep a meaning (an upper bound on the iterations).
+!! Convergence: after shift_min_time of that clock (the global modes decay as
+!! exp(-k t / 2)), the run stops once the mass-weighted rms of |dx_i| / h_i of one
+!! iteration (before the cap) is below &relax shift_stop.
 module relax_shift
    use kinds, only: dp
    use particles, only: particles_t
@@ -44,6 +45,9 @@ module relax_shift
    real(dp), parameter :: shift_courant = 0.9_dp
    !> tau = dt / sqrt(2): a kick a tau and a drift of tau from rest move 1/2 a dt^2
    real(dp), parameter :: inverse_sqrt2 = 0.70710678118654752_dp
+   !> no convergence before this much of the clock (t_dyn): with k = 4 the global modes
+   !! have then fallen by e^-2 (docs/decisions/star-relaxation-shift.md)
+   real(dp), parameter, public :: shift_min_time = 1.0_dp
 
    !> where a shift relaxation stands between iterations
    type, public :: shift_state_t
@@ -53,6 +57,7 @@ module relax_shift
       real(dp) :: rms = huge(1.0_dp)       !< mass-weighted rms |dx|/h of the last measurement
       real(dp) :: dt_global = 0.0_dp       !< min_i tau_i of the last measurement
       integer :: iterations = 0            !< displacements applied so far in this run
+      real(dp) :: clock = 0.0_dp           !< the clock's advance so far in this run (a restart starts anew)
    end type shift_state_t
 
    public :: relax_shift_interval, relax_shift_measure, relax_shift_apply
@@ -60,7 +65,7 @@ module relax_shift
 contains
 
    !> shift iterations until the clock has advanced by dt_sync or the star has converged
-   !! (rms |dx|/h < shift_stop: state%converged, the particles left at the measured
+   !! (rms |dx|/h < shift_stop after shift_min_time: state%converged, the particles left at the measured
    !! positions); elapsed: the clock's advance, less than dt_sync also when a stop was
    !! requested (SIGTERM, SIGINT: the run loop checkpoints and stops after the current
    !! iteration). ierr /= 0: the force evaluation failed (msg)
@@ -83,11 +88,12 @@ contains
             if (ierr /= 0) return
             state%measured = .true.
          end if
-         state%converged = state%rms < shift_stop
+         state%converged = state%rms < shift_stop .and. state%clock >= shift_min_time
          if (state%converged .or. .not. (state%dt_global > 0.0_dp)) return
          call relax_shift_apply(parts)
          state%measured = .false.
          state%iterations = state%iterations + 1
+         state%clock = state%clock + min(state%dt_global, dt_sync - elapsed)
          elapsed = elapsed + min(state%dt_global, dt_sync - elapsed)
          timer%steps = timer%steps + 1
          timer%particle_updates = timer%particle_updates + parts%n

@@ -20,7 +20,7 @@ module star_options
       character(len=value_len) :: method = 'shift'
       real(dp) :: damping = 2.0_dp
       real(dp) :: ekin_stop = 1.0e-4_dp
-      real(dp) :: shift_stop = 1.0e-4_dp
+      real(dp) :: shift_stop = 1.0e-2_dp
       real(dp) :: shift_damping = 4.0_dp
    end type relax_options_t
 
@@ -60,9 +60,10 @@ contains
       call reg%add_real('relax', 'ekin_stop', o%ekin_stop, '1.0e-4', &
                         'method `damped`: stop relaxing when E_kin/|E_grav| stays below this', &
                         unit='E_kin/|E_grav|', ge='0')
-      call reg%add_real('relax', 'shift_stop', o%shift_stop, '1.0e-4', &
-                        'method `shift`: stop when the mass-weighted rms displacement of one iteration, '// &
-                        'in units of h, is below this (0: run to `run.t_end`)', unit='h', ge='0')
+      call reg%add_real('relax', 'shift_stop', o%shift_stop, '1.0e-2', &
+                        'method `shift`: after one t_dyn of its clock, stop when the mass-weighted rms '// &
+                        'displacement of one iteration, in units of h, is below this (0: run to `run.t_end`)', &
+                        unit='h', ge='0')
       call reg%add_real('relax', 'shift_damping', o%shift_damping, '4.0', &
                         'method `shift`: damping k per t_dyn of the iterations'' velocity memory, '// &
                         'v <- max(0, 1 - k tau) v + a tau; 4 is near critical for the fundamental mode; '// &

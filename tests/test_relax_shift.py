@@ -96,7 +96,8 @@ def test_shifted_star_matches_an_independent_lane_emden_profile(shifted):
     core = r < 0.2
     central = rho[core].mean() / lane_emden_density(r[core]).mean() - 1.0
     e_grav = 0.5 * np.sum(m * f["Potential"])
-    # N = 2000 (h ~ 0.1 R* at the centre): measured L1 4.3 %, central -4.4 %, E_grav -1.1 %
+    # N = 2000 (h ~ 0.1 R* at the centre, the kernel smooths the core): measured L1 5.6 %,
+    # central -4.9 %, E_grav -1.3 % (18 iterations)
     assert l1 < 0.06, l1
     assert abs(central) < 0.06, central
     assert e_grav == pytest.approx(-3.0 / (5.0 - N_INDEX), rel=0.02)
@@ -127,7 +128,7 @@ def test_shifting_removes_most_of_the_placed_stars_force_imbalance(shifted):
     placed = snapshot.read_snapshot(d / "placed.h5")[1]
     relaxed = snapshot.read_snapshot(d / "out" / "relaxed_star.h5")[1]
     before, after = residual_force(placed), residual_force(relaxed)
-    # measured at N = 2000: 0.36 placed, 0.046 relaxed
+    # measured at N = 2000: 0.123 placed, 0.014 relaxed
     assert after < 0.25 * before, (before, after)
 
 
@@ -149,12 +150,14 @@ def test_shifted_star_stays_in_equilibrium_with_the_full_energy_equation(shifted
     rho_c = central_density_track(tmp_path / "eq")
     e = np.genfromtxt(tmp_path / "eq" / "evolution.csv", delimiter=",", names=True)
     total = e["e_kin"] + e["e_therm"] + e["e_grav"]
-    # measured at N = 2000 over 2 t_dyn: central density within 1.0 %, energy 4e-5;
-    # the benchmark's targets (N = 1e4, 20 t_dyn) are 2 % and 0.5 %
+    # measured at N = 2000 over 2 t_dyn: central density within 0.35 %, energy 7e-6 (the
+    # placed star released unrelaxed: 14 %); the benchmark's targets (N = 1e4, 20 t_dyn)
+    # are 2 % and 0.5 %
     assert np.abs(rho_c / rho_c[0] - 1.0).max() < 0.02, rho_c / rho_c[0]
     assert np.abs(total / total[0] - 1.0).max() < 0.005
-    # the kinetic energy the released star picks up stays small against its binding
-    assert e["e_kin"].max() < 2e-3 * abs(e["e_grav"][0]), e["e_kin"].max()
+    # the kinetic energy the released star picks up stays small against its binding:
+    # measured 3.7e-4 (the placed star unrelaxed: 1.7e-3)
+    assert e["e_kin"].max() < 1e-3 * abs(e["e_grav"][0]), e["e_kin"].max()
 
 
 def test_an_unknown_relaxation_method_is_refused(tmp_path):

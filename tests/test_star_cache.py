@@ -104,7 +104,8 @@ def test_second_request_served_from_cache(tmp_path):
 
 @pytest.mark.parametrize("change", [dict(mass=0.6), dict(radius=0.014),
                                     dict(gamma=4.0 / 3.0), dict(n_particles=501),
-                                    dict(kernel="cubic_spline"), dict(version="test-2")])
+                                    dict(kernel="cubic_spline"), dict(version="test-2"),
+                                    dict(relaxation="damped")])
 def test_different_key_misses(tmp_path, change):
     star_cache.store({}, star_fields(), **KEY, cache_dir=tmp_path)
     other = {**KEY, **change}
@@ -194,3 +195,13 @@ def test_concurrent_processes_build_one_star_once(tmp_path):
     assert sorted(hit for _, hit in results) == [False, True, True]
     assert len({path for path, _ in results}) == 1
     assert star_cache.lookup(**KEY, cache_dir=tmp_path / "c") is not None
+
+
+def test_the_pipeline_key_follows_the_relaxation_method():
+    """a star relaxed by another &relax method is another cache entry"""
+    from pytdek import pipeline
+    params = {"star": {"gamma": 1.6666667, "n_particles": 500}, "relax": {"method": "shift"}}
+    shift = pipeline.cached_star_key(params)
+    damped = pipeline.cached_star_key({**params, "relax": {"method": "damped"}})
+    assert shift["relaxation"] == "shift" and damped["relaxation"] == "damped"
+    assert star_cache.star_key(**shift) != star_cache.star_key(**damped)

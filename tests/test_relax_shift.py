@@ -3,6 +3,9 @@ relaxed by displacement, checked against an independent Lane–Emden solution (s
 its residual forces (the engine's force evaluation through the bindings, placed against
 relaxed) and by its equilibrium once released with the full energy equation."""
 
+import signal
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +15,7 @@ from scipy.integrate import solve_ivp
 from conftest import namelist, run_engine_nml
 from pytdek import _tdek, gravity, snapshot, star
 from pytdek.constants import G_CGS, MSUN_G, RSUN_CM
+from pytdek.engine import engine_path
 
 GAMMA = 5.0 / 3.0
 N_INDEX = 1.5
@@ -166,3 +170,29 @@ def test_an_unknown_relaxation_method_is_refused(tmp_path):
     result = run_engine_nml(tmp_path, relax_namelist(tmp_path / "out", tmp_path / "placed.h5").replace(
         "method = 'shift'", "method = 'glass'"))
     assert result.returncode == 2 and "relax.method" in result.stderr, result.stderr
+
+
+def test_sigterm_stops_a_shift_relaxation_and_the_restart_finishes_it(tmp_path):
+    """shift_stop = 0: the relaxation would run to t_end (its only output); SIGTERM ends it
+    after the current iteration with a checkpoint, and the restart writes the star"""
+    ic = star.polytrope_particles(1000, gamma=GAMMA, seed=2)
+    snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
+    (tmp_path / "run.nml").write_text(relax_namelist(tmp_path / "out", tmp_path / "placed.h5", shift_stop=0.0))
+    run = subprocess.Popen([str(engine_path()), str(tmp_path / "run.nml")], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60.0
+    while not (tmp_path / "out" / "snap_0000.h5").exists():
+        assert time.monotonic() < deadline and run.poll() is None, "the run did not start"
+        time.sleep(0.05)
+    time.sleep(0.5)
+    sent = time.monotonic()
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=120)
+    assert time.monotonic() - sent < 10.0, "the stop must not wait for the end of the relaxation"
+    assert run.returncode == 128 + signal.SIGTERM, err
+    assert (tmp_path / "out" / "checkpoint_latest").exists()
+    assert not (tmp_path / "out" / "relaxed_star.h5").exists()
+    done = subprocess.run([str(engine_path()), str(tmp_path / "run.nml"), "--set", "run.restart=.true."],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / "relaxed_star.h5").exists()

@@ -89,7 +89,9 @@ contains
             state%measured = .true.
          end if
          state%converged = state%rms < shift_stop .and. state%clock >= shift_min_time
-         if (state%converged .or. .not. (state%dt_global > 0.0_dp)) return
+         ! no particle with pressure or force: nothing would ever move, the star is what it is
+         if (.not. (state%dt_global > 0.0_dp)) state%converged = .true.
+         if (state%converged) return
          call relax_shift_apply(parts)
          state%measured = .false.
          state%iterations = state%iterations + 1

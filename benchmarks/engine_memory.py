@@ -30,7 +30,7 @@ def peak_rss_kb(workdir: Path, n: int) -> tuple[int, float]:
     nml = workdir / f"run_{n}.nml"
     nml.write_text(f"&run scene = 'relax' output_dir = '{out}' t_end = {t_end} t_unit = 's'\n"
                    f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
-                   f"&star ic_file = '{star_file}' /\n&relax damping = 1.0 ekin_stop = 0.0 /\n")
+                   f"&star ic_file = '{star_file}' /\n&relax method = 'damped' damping = 1.0 ekin_stop = 0.0 /\n")
     p = subprocess.run(["/usr/bin/time", "-f", "%M %e", str(engine_path()), str(nml)],
                        capture_output=True, text=True)
     if p.returncode != 0:

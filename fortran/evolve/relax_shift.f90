@@ -120,7 +120,6 @@ contains
       rms = huge(1.0_dp)
       dt_global = 0.0_dp
       parts%vpred(:, 1:n) = 0.0_dp   ! the SPH sums see the particles at rest: no viscosity
-      parts%upred(1:n) = parts%u(1:n)
       parts%active(1:n) = .true.
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_dp, ierr, msg)
       if (ierr /= 0) return
@@ -131,8 +130,6 @@ contains
       !$omp parallel do schedule(static) private(dt, tau, amag, cs) reduction(min:dt_global) &
       !$omp reduction(+:sum_m, sum_m2)
       do k = 1, n
-         parts%u(k) = parts%upred(k)
-         parts%rho(k) = parts%density_sph(k)
          parts%acc(:, k) = parts%acc_sph(:, k) + parts%acc_grav(:, k)
          amag = norm2(parts%acc(:, k))
          cs = eos_sound_speed(cfg%gamma, parts%u(k))

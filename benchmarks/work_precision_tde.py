@@ -48,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cached_relaxed_star, markdown_table  # noqa: E402
 
 from pytdek import analysis, boundness, orbits  # noqa: E402
-from pytdek.constants import DAY_S, G_CGS, MSUN_G  # noqa: E402
+from pytdek.constants import C_CGS, DAY_S, G_CGS, MSUN_G  # noqa: E402
 from pytdek.engine import engine_path  # noqa: E402
 from pytdek.snapshot import load, snapshot_paths  # noqa: E402
 
@@ -95,7 +95,7 @@ def t_back_days(beta: float) -> float:
     r_p = r_t / beta
     xi = math.sqrt(R0_RT * r_t / r_p - 1.0)
     t_code = math.sqrt(2.0 * r_p**3) * (xi + xi**3 / 3.0)
-    gm_c3 = G_CGS * BH_MASS_MSUN * MSUN_G / 2.99792458e10**3
+    gm_c3 = G_CGS * BH_MASS_MSUN * MSUN_G / C_CGS**3
     return t_code * gm_c3 / DAY_S
 
 

@@ -22,8 +22,7 @@ import pytest
 from pytdek import analysis
 from pytdek.survey import execute, index, report, spec
 
-# four output intervals: a Ctrl-C after the first checkpoint leaves a run at least two more, so
-# the engine stops it (interrupted) rather than finishing its last interval (completed)
+# four output intervals: a Ctrl-C after the first checkpoint leaves a run at least two more
 TINY_NML = """&run scene = 'tde' output_dir = 'unused' t_end = 0.5 t_unit = 'hr'
      dt_output = 0.125 dt_checkpoint = 0.125 /
 &blackhole mass_msun = 1.0e6 spin = 0.0 coords = 'KS' /
@@ -152,8 +151,12 @@ def test_interrupted_survey_resumes_to_the_uninterrupted_csv(grid_survey, env, s
     spins = "[0.0, 0.5]" if sig == signal.SIGINT else "[0.5]"  # one run suffices for a kill
     path = write_survey(d, name, 'workers = 1\n[grid]\n"orbit.beta" = [1.0]\n'
                         f'"blackhole.spin" = {spins}\n')
+    # as from a terminal: SIGINT at its default even when the tests themselves run in the
+    # background (a shell's background job inherits SIGINT ignored, and Python then installs
+    # no KeyboardInterrupt handler: the Ctrl-C would never arrive)
     proc = subprocess.Popen([sys.executable, "-m", "pytdek", "survey", str(path)], env=environ,
-                            cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         going = [p.parent for p in out.glob(f"*/{index.CHECKPOINT_MARK}")

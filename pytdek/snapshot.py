@@ -144,7 +144,9 @@ def write_snapshot(path: str | os.PathLike, header: dict, fields: dict) -> Path:
         with h5py.File(tmp, "w") as f:
             hdr = f.create_group("Header")
             for key, value in attrs.items():
-                hdr.attrs[key] = value
+                # strings fixed-length, as the engine writes them (it cannot read h5py's
+                # variable-length strings: a relaxed star's Scene must reach it)
+                hdr.attrs[key] = np.bytes_(value.encode()) if isinstance(value, str) else value
             gas = f.create_group("PartType0")
             for name, a in data.items():
                 ds = gas.create_dataset(name, data=a)

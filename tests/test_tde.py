@@ -141,3 +141,24 @@ def test_tde_restart_reproduces_uninterrupted_run(relaxed_star, tmp_path):
     b = snapshot.read_snapshot(sorted(out_part.glob("snap_[0-9]*.h5"))[-1])[1]
     for key in ("Coordinates", "Velocities", "InternalEnergy", "Density", "LorentzFactor"):
         assert np.array_equal(a[key], b[key]), key
+
+
+def test_relaxed_star_takes_the_mass_and_radius_of_star_group(relaxed_star, tmp_path):
+    """A relaxed star (Scene 'relax', written in its own units) given to a white-dwarf run is
+    scaled homologously to &star mass_msun, radius_rsun, not left at the M* and R* it was
+    relaxed with (the star cache keeps one solar-unit star per N): extent and mass against
+    the file's, scaled by hand."""
+    from pytdek.constants import RSUN_CM
+    mass, radius = 0.6, 0.014
+    out = run_tde(tmp_path, relaxed_star, "newtonian", 0.0, 0.1, 11.0, 0.0, 0.001,
+                  star__mass_msun=mass, star__radius_rsun=radius)
+    hdr, f = snapshot.read_snapshot(relaxed_star)
+    first = snapshot.load(snapshot.snapshot_paths(out)[0])
+    r_g = G_CGS * 1e6 * MSUN_G / C_CGS**2
+    scale = radius * RSUN_CM / r_g / (float(hdr["UnitLength_in_cm"]) / RSUN_CM)  # file length unit -> r_g
+    def extent(pos, m):
+        cm = (m[:, None] * pos).sum(axis=0) / m.sum()
+        return np.linalg.norm(pos - cm, axis=1).max()
+    np.testing.assert_allclose(extent(first.pos, first.mass), extent(f["Coordinates"], f["Masses"]) * scale,
+                               rtol=1e-6)
+    np.testing.assert_allclose(first.mass.sum(), mass / 1e6, rtol=1e-12)

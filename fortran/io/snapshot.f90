@@ -173,13 +173,15 @@ contains
    end subroutine snapshot_read
 
    !> the Unit* header attributes of a snapshot; found = .false. when absent
-   subroutine snapshot_read_units(path, units, found)
+   subroutine snapshot_read_units(path, units, found, scene)
       character(len=*), intent(in) :: path
       type(unit_system_t), intent(out) :: units
       logical, intent(out) :: found
+      character(len=*), intent(out), optional :: scene   !< the Header's Scene ('' if absent)
       integer(hid_t) :: file_id, header
-      integer :: ierr, s1, s2, s3, s4
+      integer :: ierr, s1, s2, s3, s4, s5
       found = .false.
+      if (present(scene)) scene = ""
       call h5_open_read(path, file_id, ierr)
       if (ierr /= 0) return
       if (h5_link_exists(file_id, 'Header')) then
@@ -191,6 +193,10 @@ contains
             call h5_attr_read(header, 'UnitVelocity_in_cm_per_s', units%velocity_cm_s, s4)
             found = s1 == 0 .and. s2 == 0 .and. s3 == 0 .and. s4 == 0 .and. units%length_cm > 0.0_dp &
                     .and. units%mass_g > 0.0_dp .and. units%time_s > 0.0_dp
+            if (present(scene)) then
+               call h5_attr_read_string(header, 'Scene', scene, s5)
+               if (s5 /= 0) scene = ""
+            end if
             call h5_group_close(header, ierr)
          end if
       end if

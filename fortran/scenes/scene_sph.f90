@@ -77,6 +77,7 @@ contains
       character(len=:), allocatable :: path, key
       type(unit_system_t) :: file_units, star_units
       logical :: has_units
+      character(len=16) :: file_scene
       real(dp) :: time
 
       ierr = 0
@@ -115,7 +116,7 @@ contains
       if (p%run%scene == 'tde' .and. parts%n /= p%star%n_particles) &
          write (*, '(a,i0,a,i0,a)') 'tdek: star.ic_file holds ', parts%n, ' particles; star.n_particles = ', &
             p%star%n_particles, ' is not used (the file decides)'
-      call snapshot_read_units(path, file_units, has_units)
+      call snapshot_read_units(path, file_units, has_units, file_scene)
 
       self%cfg%gamma = p%star%gamma
       self%cfg%timestep = p%timestep
@@ -149,7 +150,13 @@ contains
          self%cfg%isentropic_k = polytropic_constant(parts, p%star%gamma)
          self%t_unit_code = time_unit_seconds(p%run%t_unit, p%units)/star_units%time_s
       case ('tde')
-         if (.not. has_units) file_units = star_units
+         ! a relaxed star (Scene 'relax') is in its own units, G = M* = R* = 1, whatever M* and R*
+         ! it was relaxed with: a polytrope is homologous, so it becomes the star of &star (the
+         ! star cache keeps one star per N and gamma, relaxed as M* = 1 Msun, R* = 1 Rsun)
+         if (has_units .and. file_scene == 'relax' .and. .not. same_star(file_units, star_units)) &
+            write (*, '(a,es10.3,a,es10.3,a)') 'tdek: star.ic_file is a relaxed star in its own units: scaled to '// &
+            'M* = ', p%star%mass_msun, ' Msun, R* = ', p%star%radius_rsun, ' Rsun (&star)'
+         if (.not. has_units .or. file_scene == 'relax') file_units = star_units
          call convert_units(parts, file_units, p%units)
          self%header%units = p%units
          call spacetime_create(p%blackhole%coords, p%blackhole%spin, self%st, ierr)
@@ -173,6 +180,13 @@ contains
       ! fields replace them (particle_fields.f90 sph_derived)
       call particles_allocate_sph(parts)
    end subroutine sph_prepare
+
+   !> the two unit systems are one star's (mass and length equal to 1e-12)
+   pure logical function same_star(a, b)
+      type(unit_system_t), intent(in) :: a, b
+      real(dp), parameter :: tol = 1.0e-12_dp
+      same_star = abs(a%mass_g/b%mass_g - 1.0_dp) < tol .and. abs(a%length_cm/b%length_cm - 1.0_dp) < tol
+   end function same_star
 
    !> rescale mass, length, velocity, energy and h from units a to units b (G = 1 in both)
    subroutine convert_units(parts, a, b)

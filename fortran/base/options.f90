@@ -59,7 +59,7 @@ module options
 
    public :: options_read_file, options_apply_override, options_check_ranges, options_write, &
              options_write_record, options_write_doc, options_write_json, options_compare_record, &
-             options_free_keys, option_fail, format_real, join_names, lower_case
+             options_free_keys, option_fail, format_real, int_text, join_names, lower_case
 
 contains
 

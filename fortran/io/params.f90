@@ -9,7 +9,8 @@ module params
    use units, only: unit_system_t, geometric_units, time_unit_seconds
    use options, only: option_registry_t, options_read_file, options_apply_override, options_check_ranges, &
                       options_write, options_write_doc, options_write_json, options_write_record, &
-                      options_compare_record, options_free_keys, option_fail, value_len, message_len, record_len, format_real
+                      options_compare_record, options_free_keys, option_fail, value_len, message_len, record_len, format_real, &
+                      int_text
    use file_utils, only: file_exists
    use orbits, only: tidal_radius, orbit_initial_state, orbit_error_text, orbit_ok
    use units, only: pi
@@ -183,14 +184,6 @@ contains
       type(params_t), intent(in) :: p
       memory_estimate_bytes = real(p%star%n_particles, dp)*real(memory_sph_bytes_per_particle(), dp)
    end function memory_estimate_bytes
-
-   pure function int_text(i) result(text)
-      integer, intent(in) :: i
-      character(len=:), allocatable :: text
-      character(len=16) :: buf
-      write (buf, '(i0)') i
-      text = trim(buf)
-   end function int_text
 
    !> print every resolved parameter with its unit, and the derived units
    subroutine params_write(unit, p)

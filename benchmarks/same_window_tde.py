@@ -5,12 +5,16 @@ The star is the unrelaxed stretch-mapped fcc lattice polytrope of pytdek.star (g
 N particles, at rest), the same for every engine. For each engine, interleaved over
 --repeats rounds on --threads OpenMP threads: wall time, particle updates per particle,
 substeps (the window over the substeps is the finest step), and the energy error
-|E(end) - E(0)| / |E_star| (E and E_star as in work_precision_tde.py: the Newtonian-limit
-total sum m (eps + u) + E_self, against the star's binding energy).
+|E(end) - E(0)| / |E_star| (E and E_star as in work_precision_tde.py: sum m (eps + u) + E_self
+with the fluid's first relativistic terms of the Killing energy, against the star's binding
+energy), and the same with the Newtonian-limit total sum m (eps + u) + E_self alone, the
+measure of the records before 0.6.
 
 Usage:
     ./tdek python benchmarks/same_window_tde.py [--n 103806] [--window 60] [--threads 2]
-        [--repeats 2] [--engine LABEL=PATH ...] [--out FILE.md]
+        [--repeats 2] [--engine LABEL=PATH[@NUMERICS] ...] [--out FILE.md]
+NUMERICS, optional, is the body of a &numerics group for that engine's runs, e.g.
+    --engine split=build/tdek unsplit="build/tdek@hole_substeps = .false."
 The issue's figures for Phantom (22.3 updates per particle, energy 4e-5 over the same
 window, N = 103,806, Courant 0.3) are quoted, not measured here.
 """
@@ -72,11 +76,14 @@ def run(engine: str, star_file: Path, out: Path, window: float, threads: int, t_
     snaps = snapshot_paths(out)
     e0, e_star = total_energy(snaps[0])
     e1, _ = total_energy(snaps[-1])
+    n0, _ = total_energy(snaps[0], newtonian_limit=True)
+    n1, _ = total_energy(snaps[-1], newtonian_limit=True)
     timing = json.loads((out / "timing.json").read_text())
     first, last = load(snaps[0]), load(snaps[-1])
     span = last.time_since_pericentre - first.time_since_pericentre
     return {"wall_s": wall, "updates_per_particle": timing["particle_updates"] / first.n,
-            "substeps": timing["steps"], "window": span, "energy_error": abs(e1 - e0) / abs(e_star)}
+            "substeps": timing["steps"], "window": span, "energy_error": abs(e1 - e0) / abs(e_star),
+            "energy_error_newtonian_limit": abs(n1 - n0) / abs(e_star)}
 
 
 def main() -> None:
@@ -89,13 +96,17 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     engines = [e.split("=", 1) for e in args.engine] if args.engine else [["tdek", str(engine_path())]]
+    numerics = {}
+    for pair in engines:
+        pair[1], _, numerics[pair[0]] = pair[1].partition("@")
     results = {label: [] for label, _ in engines}
     with tempfile.TemporaryDirectory() as tmp:
         star_file = placed_star(Path(tmp) / "lattice.h5", args.n)
         t_end = start_time_m(engines[0][1], Path(tmp)) + args.window
         for rep in range(args.repeats):
             for label, path in engines:
-                r = run(path, star_file, Path(tmp) / f"{label.replace(' ', '_')}_{rep}", args.window, args.threads, t_end)
+                r = run(path, star_file, Path(tmp) / f"{label.replace(' ', '_')}_{rep}", args.window, args.threads, t_end,
+                        numerics[label])
                 results[label].append(r)
                 print(label, rep, r, flush=True)
     rows = []
@@ -104,10 +115,11 @@ def main() -> None:
         r = rs[0]
         rows.append([label, f"{r['updates_per_particle']:.1f}", f"{r['substeps']}",
                      f"{r['window'] / r['substeps']:.3f}", f"{r['energy_error']:.1e}",
+                     f"{r['energy_error_newtonian_limit']:.1e}",
                      " / ".join(f"{x['wall_s']:.1f}" for x in rs)])
     base = min(x["wall_s"] for x in results[engines[0][0]])
     table = markdown_table(["engine", "updates / particle", "substeps", "finest step [M]", "energy error",
-                            "wall s (per round)"], rows)
+                            "energy error (Newtonian-limit measure)", "wall s (per round)"], rows)
     ratios = ", ".join(f"{label}: {min(x['wall_s'] for x in results[label]) / base:.2f}" for label, _ in engines)
     text = (f"N = {args.n} (unrelaxed lattice polytrope), window {args.window:g} M from r0 = 5 r_t, beta = 1, KS a* = 0, "
             f"{args.threads} threads, {args.repeats} interleaved rounds.\n\n{table}\n\n"

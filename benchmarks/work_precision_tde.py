@@ -5,7 +5,7 @@ A solar-type star (the pipeline's relaxed star of N particles), a 1e6 Msun hole,
 orbits from r0 = 5 r_t to the time at which the Newtonian orbit is back at r0 (t_back after
 pericentre), beta = 1 and 5, Kerr-Schild a* = 0 and Newtonian. Each setting changes one key
 of &numerics from the defaults (courant, eta_force, limiter_levels, theta_open,
-kick_tolerance, eta_orbit); `reference` is the tightest setting of all of them at once.
+kick_tolerance, eta_orbit, hole_substeps); `reference` is the tightest setting of all of them at once.
 
 Errors of a run:
 - energy: |E(t_back) - E(0)| / |E_star(0)| (and its largest value over the snapshots, which
@@ -13,8 +13,13 @@ Errors of a run:
   E = sum m (eps + u) + E_self (eps: the specific orbital energy of pytdek's analysis, E - 1
   in KS, v^2/2 - 1/r Newtonian; E_self = sum m pot / 2) and E_star = the star's own binding
   energy (internal kinetic + thermal + self-gravity). Exactly conserved by the Newtonian
-  equations; in KS it is the Newtonian-limit total, not a constant of the method, so there
-  it measures the method as much as the steps (the KS rows are for the other columns);
+  equations. In KS and BL, E adds the fluid's terms of the Killing energy
+  -int T^t_t sqrt(-g) d^3x = sum m [(1 + gamma u)(1 + eps) - (gamma - 1) u / Gamma] beyond
+  sum m (eps + u): sum m [gamma u eps + (gamma - 1) u (1 - 1/Gamma)] (the pressure's work
+  against the star's Gamma; the Newtonian self-gravity keeps its Newtonian energy, so E is
+  still not an exact constant of the method). Without them (`newtonian_limit=True`) the
+  measure itself drifts by about 1e-4 |E_star| over the first 60 M of a beta = 1 fall
+  (docs/results/same-window-tde.md);
 - the centre of mass against the geodesic (Kepler orbit) of the initial state, at
   pericentre and at t_back, in r_p;
 - Delta E / E_ref and the self-bound fraction at t_back against the reference run's.
@@ -54,6 +59,8 @@ from pytdek.snapshot import load, snapshot_paths  # noqa: E402
 
 BH_MASS_MSUN = 1.0e6
 R0_RT = 5.0
+#: the star's adiabatic index (every star of these benchmarks), for the energy's fluid terms
+GAMMA = 5.0 / 3.0
 #: snapshots over the window (the energy error is also given as the largest over them); every
 #: output is a synchronisation point of all particles, so they must be rarer than the longest
 #: steps (about 70 GM/c^3 at r0 here) not to shorten them: 24 give 150-180 GM/c^3
@@ -79,6 +86,8 @@ SETTINGS = {
     "courant=0.4,eta_orbit=0.01": {"courant": 0.4, "eta_orbit": 0.01},
     "eta_orbit=0.04": {"eta_orbit": 0.04},
     "courant=0.4,eta_force=0.4": {"courant": 0.4, "eta_force": 0.4},
+    "hole_substeps=off": {"hole_substeps": False},
+    "hole_substeps=off,eta_orbit=0.01": {"hole_substeps": False, "eta_orbit": 0.01},
     "reference": {"courant": 0.15, "eta_force": 0.15, "theta_open": 0.3, "kick_tolerance": 1.0e-13,
                   "eta_orbit": 0.01},
 }
@@ -101,7 +110,9 @@ def t_back_days(beta: float) -> float:
 
 def namelist(out: Path, star_file: Path, beta: float, coords: str, numerics: dict) -> str:
     t_end = t_back_days(beta)
-    extra = " ".join(f"{k} = {v!r}" if not isinstance(v, str) else f"{k} = '{v}'" for k, v in numerics.items())
+    def text(v):
+        return (".true." if v else ".false.") if isinstance(v, bool) else f"'{v}'" if isinstance(v, str) else repr(v)
+    extra = " ".join(f"{k} = {text(v)}" for k, v in numerics.items())
     return (f"&run scene = 'tde' output_dir = '{out}' t_end = {t_end:.10g} t_unit = 'day'\n"
             f"     dt_output = {t_end * 1.02 / N_OUTPUTS:.10g} dt_checkpoint = 100.0 overwrite = .true.\n"
             f"     rows_per_output = {ROWS_PER_OUTPUT} /\n"
@@ -111,16 +122,20 @@ def namelist(out: Path, star_file: Path, beta: float, coords: str, numerics: dic
             + (f"&numerics {extra} /\n" if extra else ""))
 
 
-def total_energy(snap_path) -> tuple[float, float]:
+def total_energy(snap_path, newtonian_limit: bool = False) -> tuple[float, float]:
     """(E, E_star) of the module docstring."""
     snap = load(snap_path)
     m, u, pot = snap.mass, snap.fields["InternalEnergy"], snap.fields["Potential"]
     eps, _, _ = boundness.specific_constants(snap)
     e_self = 0.5 * float(np.sum(m * pot))
+    e_fluid = 0.0
+    if snap.coords in ("BL", "KS") and not newtonian_limit:
+        lorentz = snap.fields["LorentzFactor"]
+        e_fluid = float(np.sum(m * (GAMMA * u * eps + (GAMMA - 1.0) * u * (1.0 - 1.0 / lorentz))))
     vel = snap.fields["Velocities"]
     vcm = np.sum(m[:, None] * vel, axis=0) / np.sum(m)
     e_int = 0.5 * float(np.sum(m * np.sum((vel - vcm) ** 2, axis=1)))
-    return float(np.sum(m * (eps + u))) + e_self, e_int + float(np.sum(m * u)) + e_self
+    return float(np.sum(m * (eps + u))) + e_fluid + e_self, e_int + float(np.sum(m * u)) + e_self
 
 
 def measure(out: Path) -> dict:

@@ -43,7 +43,8 @@ def _bl_clump(r0, spacing, vr, a, nside=3):
     return kerr.ks_to_bl(pos, vel, a)
 
 
-def _interval(pos, vel, dt_sync, max_level, a=SPIN, coords=BL, u0=1e-6, m=1e-12, spacing=0.2, alpha_min=0.1):
+def _interval(pos, vel, dt_sync, max_level, a=SPIN, coords=BL, u0=1e-6, m=1e-12, spacing=0.2, alpha_min=0.1,
+              hole_substeps=True):
     n = len(pos)
     p = np.asfortranarray(pos.T.copy())
     v = np.asfortranarray(vel.T.copy())
@@ -51,7 +52,7 @@ def _interval(pos, vel, dt_sync, max_level, a=SPIN, coords=BL, u0=1e-6, m=1e-12,
     u = np.full(n, u0)
     h = np.full(n, 1.2 * spacing)
     rho, lorentz, acc, n_out, n_dep, dep_ids, dep_mass, counters, ierr = ba.accretion_interval(
-        coords, a, 10.0, max_level, 0, alpha_min, dt_sync, p, v, mass, u, h)
+        coords, a, 10.0, max_level, 0, int(hole_substeps), alpha_min, dt_sync, p, v, mass, u, h)
     return dict(pos=p[:, :n_out].T, vel=v[:, :n_out].T, u=u[:n_out], rho=rho[:n_out],
                 lorentz=lorentz[:n_out], acc=acc[:, :n_out].T, mass=mass[:n_out],
                 departed=dep_ids[:n_dep], departed_mass=dep_mass, ierr=ierr,
@@ -76,10 +77,12 @@ def test_unconverged_kick_is_retried_on_a_finer_level():
 def test_a_retried_step_is_the_step_on_the_finer_level():
     # with u = 0 and alpha = 0 the first steps carry no SPH force: a retried step must then
     # be the same two KDK steps that a run forced onto the finer level takes (two intervals
-    # of dt/2 on level 0); the old explicit fallback kick would differ at O(dt^2)
+    # of dt/2 on level 0); the old explicit fallback kick would differ at O(dt^2). A retry
+    # redoes the step as unsplit KDK steps (hole substeps or not), so the comparison is made
+    # with unsplit steps
     a, spacing, dt = SPIN, 0.5, 1.0
     pos, vel = _bl_clump(2.2, spacing, -0.3, a, nside=2)
-    kw = dict(u0=0.0, spacing=spacing, alpha_min=0.0)
+    kw = dict(u0=0.0, spacing=spacing, alpha_min=0.0, hole_substeps=False)
     coarse = _interval(pos, vel, dt, 1, **kw)
     half = _interval(pos, vel, 0.5 * dt, 0, **kw)
     fine = _interval(half["pos"], half["vel"], 0.5 * dt, 0, **kw)

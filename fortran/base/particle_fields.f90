@@ -55,8 +55,8 @@ module particle_fields
                                  f_alpha = 18, f_balsara = 19, f_vsig = 20, f_density_sph = 21, &
                                  f_dpot_dt = 22, f_dlnlorentz_dt = 23, f_acc_sph = 24, f_acc_grav = 25, &
                                  f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_density_pred = 29, &
-                                 f_active = 30, f_divv_start = 31
-   integer, parameter, public :: n_particle_fields = 31
+                                 f_active = 30, f_divv_start = 31, f_vflow = 32
+   integer, parameter, public :: n_particle_fields = 32
 
    type(field_t), parameter, public :: particle_field_table(n_particle_fields) = [ &
       field_t('pos', 'Coordinates', len_unit, &
@@ -112,7 +112,7 @@ module particle_fields
               store_vec, family_sph, out_checkpoint), &
       field_t('acc_grav', 'SPH_AccGrav', acc_unit, 'self-gravity acceleration', &
               store_vec, family_sph, out_checkpoint), &
-      field_t('vhalf', '', vel_unit, 'velocity after the opening half kick', &
+      field_t('vhalf', '', vel_unit, 'drift velocity of the step (after the opening kick; hole substeps: chord)', &
               store_vec, family_sph, out_none), &
       field_t('vpred', '', vel_unit, 'velocity predicted to the current time', &
               store_vec, family_sph, out_none), &
@@ -123,7 +123,9 @@ module particle_fields
       field_t('active', '', '', 'ends its step at the current tick', &
               store_flag, family_sph, out_none), &
       field_t('divv_start', '', rate_unit, 'div v before the density solve of the current substep', &
-              store_real, family_sph, out_none)]
+              store_real, family_sph, out_none), &
+      field_t('vflow', '', vel_unit, 'velocity at the step end after the hole substeps, before the closing kick', &
+              store_vec, family_sph, out_none)]
 
    public :: field_bytes, table_bytes
 

@@ -38,7 +38,10 @@ module particles
       integer, allocatable :: level(:)          !< block timestep level: dt = dt_sync / 2**level
       logical, allocatable :: remove(:)         !< flagged for removal at the next sync point
       ! SPH scenes only (particles_allocate_sph)
-      real(dp), allocatable :: vhalf(:, :)      !< (3, n) velocity after the opening half kick
+      real(dp), allocatable :: vhalf(:, :)      !< (3, n) drift velocity of the step (see sph_evolve.f90)
+      !> (3, n) with hole substeps: the velocity at the step end from the hole's flow, before
+      !! the closing SPH half kick (not finite: the step is not split, sph_evolve.f90)
+      real(dp), allocatable :: vflow(:, :)
       real(dp), allocatable :: vpred(:, :)      !< (3, n) velocity predicted to the current time
       real(dp), allocatable :: acc_sph(:, :)    !< (3, n) SPH pressure + viscous acceleration (-grad P / D)
       real(dp), allocatable :: acc_grav(:, :)   !< (3, n) self-gravity acceleration
@@ -116,6 +119,7 @@ contains
       case (f_dlnlorentz_dt); call bind_real(parts%dlnlorentz_dt, ref, f, n)
       case (f_active); call bind_flag(parts%active, ref, f, n)
       case (f_divv_start); call bind_real(parts%divv_start, ref, f, n)
+      case (f_vflow); call bind_vec(parts%vflow, ref, f, n)
       end select
    end subroutine particles_field
 

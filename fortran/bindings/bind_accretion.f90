@@ -112,10 +112,10 @@ contains
    !! order (ids 1..n on entry), departed_ids(1:n_departed) those removed inside the
    !! interval, counters = light-cone failures, unconverged kicks, retries, captures;
    !! ierr: 0, 1 bad spacetime, 3 a failed interval (the state as left)
-   subroutine accretion_interval(n, coords, spin, eta_orbit, max_level, self_gravity, alpha_min, dt_sync, &
-                                 pos, vel, mass, u, h, rho, lorentz, acc, n_out, n_departed, &
+   subroutine accretion_interval(n, coords, spin, eta_orbit, max_level, self_gravity, hole_substeps, alpha_min, &
+                                 dt_sync, pos, vel, mass, u, h, rho, lorentz, acc, n_out, n_departed, &
                                  departed_ids, departed_mass, counters, ierr)
-      integer(c_int), intent(in) :: n, coords, max_level, self_gravity
+      integer(c_int), intent(in) :: n, coords, max_level, self_gravity, hole_substeps
       real(c_double), intent(in) :: spin, eta_orbit, alpha_min, dt_sync
       real(c_double), intent(inout) :: pos(3, n), vel(3, n), mass(n), u(n), h(n)
       real(c_double), intent(out) :: rho(n), lorentz(n), acc(3, n), departed_mass
@@ -140,6 +140,7 @@ contains
       if (ierr /= 0) return
       cfg%timestep%max_level = max_level
       cfg%gravity%self_gravity = self_gravity /= 0
+      cfg%integrator%hole_substeps = hole_substeps /= 0
       cfg%hydro%alpha_min = alpha_min
       call particles_allocate(parts, n)
       call particles_allocate_sph(parts)

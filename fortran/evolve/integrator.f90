@@ -10,6 +10,12 @@
 !! only first order then). The fixed-point iteration costs metric evaluations only:
 !! the SPH force covector is held fixed (see docs/decisions/integrator.md).
 !! The fourth-order step composes three such steps with Yoshida's (1990) weights.
+!!
+!! With &numerics hole_substeps (sph_evolve.f90) an SPH particle's step is split (Strang):
+!! a half kick of the force's part of the acceleration, the hole's geodesic flow over the
+!! step on fourth-order substeps (hole_flow), and the closing half kick of the force's part
+!! (split_kick), implicit in v. Eq. (3.16) is linear in F at fixed (x, v), so the force's
+!! part is a(x, v, F) - a(x, v, 0) (docs/decisions/hole-substeps.md).
 module integrator
    use kinds, only: dp
    use options, only: option_registry_t, option_fail
@@ -21,6 +27,8 @@ module integrator
    type, public :: integrator_options_t
       real(dp) :: kick_tolerance = 1.0e-13_dp
       integer :: order = 0   !< 0 = auto (4 for geodesic, 2 for SPH), 2 or 4
+      !> SPH scenes with a hole: the hole's part of the acceleration on substeps of each step
+      logical :: hole_substeps = .true.
    end type integrator_options_t
    public :: integrator_options_register, integrator_options_validate
 
@@ -28,7 +36,10 @@ module integrator
    real(dp), parameter :: yoshida_w1 = 1.0_dp/(2.0_dp - 2.0_dp**(1.0_dp/3.0_dp))
    real(dp), parameter :: yoshida_w0 = 1.0_dp - 2.0_dp*yoshida_w1
 
-   public :: implicit_kick, kdk_step, kdk4_step
+   !> substeps of the hole's flow in one SPH step: at most this many (near the horizon)
+   integer, parameter, public :: max_hole_substeps = 1024
+
+   public :: implicit_kick, kdk_step, kdk4_step, hole_flow, split_kick
 
 contains
 
@@ -39,6 +50,10 @@ contains
                         'relative tolerance of the implicit (velocity-dependent) half kick', gt='0', lt='1e-3')
       call reg%add_int('numerics', 'order', o%order, '0', &
                        'integrator order: 0 = auto (4 for `geodesic`, 2 for SPH), 2 or 4', ge='0', le='4')
+      call reg%add_logical('numerics', 'hole_substeps', o%hole_substeps, '.true.', &
+                           'SPH with a hole: split each step into half kicks of the star''s own forces around the '// &
+                           'hole''s geodesic flow, integrated on 4th-order substeps of at most eta_orbit (r^3/M)^(1/2); '// &
+                           'the step itself is then not limited by eta_orbit (docs/decisions/hole-substeps.md)')
    end subroutine integrator_options_register
 
    subroutine integrator_options_validate(o, ierr, msg)
@@ -119,5 +134,54 @@ contains
       if (.not. ok) return
       x = xs; v = vs; a = as; lorentz = ls
    end subroutine kdk4_step
+
+   !> the hole's flow alone (force = 0) over dt: n fourth-order steps; a holds the geodesic
+   !! acceleration a(x, v) on entry and on exit; ok = .false. (state undefined) on failure
+   subroutine hole_flow(st, x, v, a, lorentz, dt, n, tol, ok, n_eval)
+      class(spacetime_t), intent(in) :: st
+      real(dp), intent(in) :: dt, tol
+      integer, intent(in) :: n
+      real(dp), intent(inout) :: x(3), v(3), a(3), lorentz
+      logical, intent(out) :: ok
+      integer, intent(inout) :: n_eval
+      real(dp), parameter :: no_force(0:3) = 0.0_dp
+      integer :: j
+      ok = .true.
+      do j = 1, n
+         call kdk4_step(st, x, v, a, lorentz, no_force, dt/real(n, dp), tol, ok, n_eval)
+         if (.not. ok) return
+      end do
+   end subroutine hole_flow
+
+   !> the closing half kick of a split step, v_new = v_flow + half_dt [a(x, v_new, F) - a(x, v_new, 0)]:
+   !! the force's part of eq. (3.16), by fixed-point iteration from v_flow as implicit_kick;
+   !! a_new = a(x, v_new, F), the whole acceleration, and lorentz at v_new
+   subroutine split_kick(st, x, v_flow, velocity_dependent, force, half_dt, tol, v_new, a_new, lorentz, ok, n_eval)
+      class(spacetime_t), intent(in) :: st
+      real(dp), intent(in) :: x(3), v_flow(3), force(0:3), half_dt, tol
+      logical, intent(in) :: velocity_dependent
+      real(dp), intent(out) :: v_new(3), a_new(3), lorentz
+      logical, intent(out) :: ok
+      integer, intent(inout) :: n_eval
+      real(dp), parameter :: no_force(0:3) = 0.0_dp
+      real(dp) :: v_next(3), a_hole(3), lorentz_hole, change
+      integer :: iteration
+      v_new = v_flow
+      ok = .false.
+      do iteration = 1, max_kick_iterations
+         call st%acceleration(x, v_new, force, a_new, lorentz)
+         call st%acceleration(x, v_new, no_force, a_hole, lorentz_hole)
+         n_eval = n_eval + 2
+         if (.not. (lorentz > 0.0_dp .and. all(abs(a_new) <= huge(1.0_dp)) .and. all(abs(a_hole) <= huge(1.0_dp)))) &
+            return
+         v_next = v_flow + half_dt*(a_new - a_hole)
+         change = maxval(abs(v_next - v_new))
+         v_new = v_next
+         if (.not. velocity_dependent .or. change <= tol*(maxval(abs(v_new)) + tol)) then
+            ok = .true.
+            return
+         end if
+      end do
+   end subroutine split_kick
 
 end module integrator

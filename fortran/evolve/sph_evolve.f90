@@ -24,14 +24,21 @@
 !! damping -k v (implicit in the kick); relaxation keeps the entropy fixed,
 !! u = K rho^(gamma-1)/(gamma-1) (docs/decisions/star-relaxation.md).
 !!
+!! Hole substeps (&numerics hole_substeps, default): a step S is split (Strang) into a half
+!! kick of the force's part of the acceleration, the hole's geodesic flow over S on
+!! fourth-order substeps of at most eta_o (r^3/M)^(1/2) (integrator.f90 hole_flow), and the
+!! closing half kick of the force's part; the step drifts on the chord of the flow (vhalf),
+!! whose end the flow reaches, and vflow holds the flow's end velocity for the closing kick
+!! (docs/decisions/hole-substeps.md). A flow that fails leaves the step unsplit.
 !! Timestep criteria: Courant C h / v_sig, force eta (h/|a|)^(1/2), orbital eta_o (r^3/M)^(1/2)
-!! near the hole; a step lengthens by at most one level at a time, and the limiter keeps
-!! neighbours within &numerics limiter_levels levels (Saitoh & Makino 2009), waking particles up.
+!! near the hole (without hole substeps); a step lengthens by at most one level at a time,
+!! and the limiter keeps neighbours within &numerics limiter_levels levels (Saitoh & Makino
+!! 2009), waking particles up.
 module sph_evolve
    use kinds, only: dp, i8
    use particles, only: particles_t, particles_permute, particles_compact
    use spacetime_interface, only: spacetime_t
-   use integrator, only: implicit_kick, kdk_step, integrator_options_t
+   use integrator, only: implicit_kick, kdk_step, hole_flow, split_kick, max_hole_substeps, integrator_options_t
    use orbits, only: radial_function
    use accretion, only: accretion_record_t, accretion_append
    use timestep, only: timestep_options_t, ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep, &
@@ -67,6 +74,8 @@ module sph_evolve
    !> the plunge test samples R(r) on this many radii from r down to r+ + plunge_closest (r - r+)
    integer, parameter :: plunge_samples = 512
    real(dp), parameter :: plunge_closest = 1.0e-6_dp
+   !> vflow of a step that is not split (its hole flow failed): no velocity is this large
+   real(dp), parameter :: not_split = huge(1.0_dp)
    !> the events of one closing kick (close_step), summed into timing_t
    integer, parameter :: event_light_cone = 1, event_kick_failure = 2, event_retry = 3, event_capture = 4, &
                          n_events = 4
@@ -158,12 +167,14 @@ contains
       first_substep = .true.
       if (cfg%timestep%global_timestep) parts%level(1:parts%n) = maxval(parts%level(1:parts%n))
       ! every particle opens a step at the synchronisation point
-      !$omp parallel do schedule(static) private(s)
+      n_metric = 0
+      !$omp parallel do schedule(dynamic, 64) private(s) reduction(+:n_metric)
       do k = 1, parts%n
          s = step_ticks(parts%level(k), cfg%timestep%max_level)
-         call open_step(cfg, parts, k, real(s, dp)*tick_dt)
+         call open_step(cfg, parts, k, real(s, dp)*tick_dt, n_metric)
       end do
       !$omp end parallel do
+      timer%metric_evaluations = timer%metric_evaluations + n_metric
 
       do while (tick < total)
          call timer_start(timer, part_timestep)
@@ -241,7 +252,9 @@ contains
          else if (cfg%limiter .and. .not. final_substep) then
             ! the limiter's neighbour search (the SPH sums find theirs inside density/hydro)
             call timer_start(timer, part_neighbours)
-            call limit_neighbour_levels(cfg, parts, t, tick, tick_dt)
+            n_metric = 0
+            call limit_neighbour_levels(cfg, parts, t, tick, tick_dt, n_metric)
+            timer%metric_evaluations = timer%metric_evaluations + n_metric
             call timer_stop(timer, part_neighbours)
          end if
          call timer_start(timer, part_timestep)
@@ -253,12 +266,15 @@ contains
             end if
          end if
          if (.not. (final_substep .or. forced)) then
-            !$omp parallel do schedule(static)
+            n_metric = 0
+            !$omp parallel do schedule(dynamic, 64) reduction(+:n_metric)
             do k = 1, parts%n
                if (.not. parts%active(k)) cycle
-               call open_step(cfg, parts, k, real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt)
+               call open_step(cfg, parts, k, real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt, &
+                              n_metric)
             end do
             !$omp end parallel do
+            timer%metric_evaluations = timer%metric_evaluations + n_metric
          end if
          ! the accreted and captured particles go now, so that no later sum sees them
          if (any(parts%remove(1:parts%n))) then
@@ -330,19 +346,71 @@ contains
       !$omp end parallel do
    end subroutine shift_to_predicted
 
-   !> opening half kick of a step of length dt
-   subroutine open_step(cfg, parts, k, dt)
+   !> opening half kick of a step of length dt; with hole substeps, also the hole's flow
+   !! over the step (see the header), n_eval counting its acceleration evaluations
+   subroutine open_step(cfg, parts, k, dt, n_eval)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
       integer, intent(in) :: k
       real(dp), intent(in) :: dt
+      integer(i8), intent(inout) :: n_eval
       if (parts%remove(k)) then
          parts%vhalf(:, k) = 0.0_dp
          return
       end if
-      parts%vhalf(:, k) = parts%vel(:, k) + 0.5_dp*dt*parts%acc(:, k)
       parts%uhalf(k) = max(parts%u(k) + 0.5_dp*dt*parts%dudt(k), 0.0_dp)
+      call open_kick(cfg, parts, k, parts%pos(:, k), dt, n_eval)
    end subroutine open_step
+
+   !> the opening kick's velocities of particle k for a step of length dt from x0 (the
+   !! position at the step's start): vhalf, and with hole substeps the flow's chord as vhalf
+   !! and its end velocity vflow (see the header)
+   subroutine open_kick(cfg, parts, k, x0, dt, n_eval)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      integer, intent(in) :: k
+      real(dp), intent(in) :: x0(3), dt
+      integer(i8), intent(inout) :: n_eval
+      real(dp), parameter :: no_force(0:3) = 0.0_dp
+      real(dp) :: x(3), w(3), a_hole(3), lorentz
+      integer :: n_sub, evaluations
+      logical :: ok
+      parts%vhalf(:, k) = parts%vel(:, k) + 0.5_dp*dt*parts%acc(:, k)
+      if (.not. split_steps(cfg)) return
+      x = x0
+      evaluations = 2
+      ! the force's half kick: acc - a(x, v, 0) is the force's part of eq. (3.16)
+      call cfg%st%acceleration(x, parts%vel(:, k), no_force, a_hole, lorentz)
+      w = parts%vel(:, k) + 0.5_dp*dt*(parts%acc(:, k) - a_hole)
+      call cfg%st%acceleration(x, w, no_force, a_hole, lorentz)
+      n_sub = hole_substep_count(cfg, x, dt)
+      call hole_flow(cfg%st, x, w, a_hole, lorentz, dt, n_sub, cfg%integrator%kick_tolerance, ok, evaluations)
+      n_eval = n_eval + evaluations
+      ok = ok .and. lorentz > 0.0_dp .and. all(abs(x) <= huge(1.0_dp)) .and. all(abs(w) <= huge(1.0_dp))
+      if (ok) then
+         parts%vhalf(:, k) = (x - x0)/dt
+         parts%vflow(:, k) = w
+      else
+         ! the flow failed (near the horizon): this step is not split (close_step)
+         parts%vflow(:, k) = not_split
+      end if
+   end subroutine open_kick
+
+   !> whether steps are split around the hole's flow (hole substeps)
+   pure logical function split_steps(cfg)
+      type(sph_config_t), intent(in) :: cfg
+      split_steps = cfg%has_bh .and. cfg%integrator%hole_substeps
+   end function split_steps
+
+   !> substeps of the hole's flow over a step dt from x: each at most the orbital step
+   pure integer function hole_substep_count(cfg, x, dt) result(n_sub)
+      type(sph_config_t), intent(in) :: cfg
+      real(dp), intent(in) :: x(3), dt
+      real(dp) :: ratio
+      ratio = dt/orbital_timestep(cfg%timestep%eta_orbit, cfg%st%radius(x))
+      n_sub = max_hole_substeps
+      if (ratio < real(max_hole_substeps, dp)) n_sub = max(1, ceiling(ratio))
+   end function hole_substep_count
 
    !> closing half kick at the end of particle k's step, then its next level; .false. when
    !! the state is not finite and the particle is neither retried nor captured.
@@ -372,11 +440,17 @@ contains
       finer = 0
       if (cfg%has_bh) then
          call force_covector(cfg, parts, k, force)
-         ! guess: the closing half kick with the acceleration of the step's start, which the
-         ! opening kick put into vhalf - vel
-         call implicit_kick(cfg%st, parts%pos(:, k), parts%vhalf(:, k), &
-                            2.0_dp*parts%vhalf(:, k) - parts%vel(:, k), cfg%relativistic, force, 0.5_dp*dt, &
+         if (split_steps(cfg) .and. parts%vflow(1, k) < not_split) then
+            ! the force's closing half kick after the hole's flow
+            call split_kick(cfg%st, parts%pos(:, k), parts%vflow(:, k), cfg%relativistic, force, 0.5_dp*dt, &
                             cfg%integrator%kick_tolerance, v_new, a_new, lorentz_new, converged, n_eval)
+         else
+            ! guess: the closing half kick with the acceleration of the step's start, which the
+            ! opening kick put into vhalf - vel
+            call implicit_kick(cfg%st, parts%pos(:, k), parts%vhalf(:, k), &
+                               2.0_dp*parts%vhalf(:, k) - parts%vel(:, k), cfg%relativistic, force, 0.5_dp*dt, &
+                               cfg%integrator%kick_tolerance, v_new, a_new, lorentz_new, converged, n_eval)
+         end if
          if (converged) converged = finite_state(cfg, parts, k, x_new, v_new, lorentz_old, lorentz_new, dt)
          if (.not. converged) then
             if (lorentz_new > 0.0_dp .and. all(abs(v_new) <= huge(1.0_dp))) then
@@ -753,17 +827,18 @@ contains
    !! neighbour; a particle in the middle of a long step is woken up (its step shortened,
    !! the opening half kick corrected). Neighbours are found leaf by leaf, as in the
    !! density solve: the leaves near a leaf's active particles are gathered once.
-   subroutine limit_neighbour_levels(cfg, parts, t, tick, tick_dt)
+   subroutine limit_neighbour_levels(cfg, parts, t, tick, tick_dt, n_metric)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
       type(tree_t), intent(in) :: t
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
+      integer(i8), intent(inout) :: n_metric   !< acceleration evaluations of redone hole flows
       integer, allocatable :: wake(:), sub(:)
       type(tree_nodes_t) :: leaves
       integer :: k, j, il, jl, js, ns, target_level, new_level, first, last
       integer(i8) :: s_old, s_new, t_start
-      real(dp) :: dv(3), radius, r2, d(3), lo(3), hi(3), hmax
+      real(dp) :: dv(3), x0(3), radius, r2, d(3), lo(3), hi(3), hmax
       allocate (wake(parts%n))
       wake = -1
       !$omp parallel private(leaves, sub, radius, k, target_level, r2, jl, js, ns, j, d, first, last, lo, hi, hmax)
@@ -817,9 +892,16 @@ contains
          s_new = step_ticks(new_level, cfg%timestep%max_level)
          ! the opening kick was for s_old: redo it for s_new, and the drift done since
          ! t_start with the old half-step velocity
-         dv = -0.5_dp*real(s_old - s_new, dp)*tick_dt*parts%acc(:, j)
-         parts%vhalf(:, j) = parts%vhalf(:, j) + dv
-         parts%pos(:, j) = parts%pos(:, j) + real(tick - t_start, dp)*tick_dt*dv
+         if (split_steps(cfg)) then
+            ! the hole's flow too, from the step's start
+            x0 = parts%pos(:, j) - real(tick - t_start, dp)*tick_dt*parts%vhalf(:, j)
+            call open_kick(cfg, parts, j, x0, real(s_new, dp)*tick_dt, n_metric)
+            parts%pos(:, j) = x0 + real(tick - t_start, dp)*tick_dt*parts%vhalf(:, j)
+         else
+            dv = -0.5_dp*real(s_old - s_new, dp)*tick_dt*parts%acc(:, j)
+            parts%vhalf(:, j) = parts%vhalf(:, j) + dv
+            parts%pos(:, j) = parts%pos(:, j) + real(tick - t_start, dp)*tick_dt*dv
+         end if
          parts%uhalf(j) = max(parts%uhalf(j) - 0.5_dp*real(s_old - s_new, dp)*tick_dt*parts%dudt(j), 0.0_dp)
          parts%level(j) = new_level
       end do

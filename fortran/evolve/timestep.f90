@@ -32,9 +32,9 @@ contains
       type(option_registry_t), intent(inout) :: reg
       type(timestep_options_t), target, intent(inout) :: o
       call reg%add_real('numerics', 'eta_orbit', o%eta_orbit, '0', &
-                        'orbital timestep criterion dt <= eta (r^3/M)^(1/2); 0 = auto: 0.005 for `geodesic` '// &
-                        '(4th order), 0.02 for SPH scenes (0.01 closes the energy budget of a pericentre passage '// &
-                        '10x better for 1.6-1.75x the updates: docs/results/work-precision-tde.md)', ge='0', le='1')
+                        'orbital timestep criterion dt <= eta (r^3/M)^(1/2), for the steps and for the hole '// &
+                        'substeps of SPH (numerics.hole_substeps); 0 = auto: 0.005 for `geodesic` (4th order), '// &
+                        '0.02 for SPH scenes (docs/results/work-precision-tde.md)', ge='0', le='1')
       call reg%add_real('numerics', 'courant', o%courant, '0.3', 'Courant factor for SPH: dt <= C h / v_sig, '// &
                         'v_sig = max over neighbours of max(c_a, c_b) - 2 min(w_ab, 0) (Phantom''s convention)', &
                         gt='0', le='1')

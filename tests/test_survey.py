@@ -139,16 +139,17 @@ def test_survey_report_redraws_from_the_csv(grid_survey, env):
         assert (out / name).is_file()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
 def test_interrupted_survey_resumes_to_the_uninterrupted_csv(grid_survey, env, sig):
     """Stop the survey while its first run is going (one worker: the other has not
-    started) by Ctrl-C, or kill it outright; then the same command: the CSV equals the
-    uninterrupted survey's rows in every physics column."""
+    started) by Ctrl-C or SIGTERM, or kill it outright; then the same command: the CSV
+    equals the uninterrupted survey's rows in every physics column."""
     reference_dir, _, _ = grid_survey
     d, environ = env
     name = f"stopped_{sig.name}"
     out = d / name
-    spins = "[0.0, 0.5]" if sig == signal.SIGINT else "[0.5]"  # one run suffices for a kill
+    clean = sig in (signal.SIGINT, signal.SIGTERM)
+    spins = "[0.0, 0.5]" if clean else "[0.5]"  # one run suffices for a kill
     path = write_survey(d, name, 'workers = 1\n[grid]\n"orbit.beta" = [1.0]\n'
                         f'"blackhole.spin" = {spins}\n')
     # as from a terminal: SIGINT at its default even when the tests themselves run in the
@@ -167,7 +168,7 @@ def test_interrupted_survey_resumes_to_the_uninterrupted_csv(grid_survey, env, s
     assert going, "no run reached its first checkpoint"
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)
-    if sig == signal.SIGINT:  # a clean stop: the run checkpointed and is recorded so
+    if clean:  # a clean stop: the run checkpointed and is recorded so
         assert proc.returncode == 130, stdout + stderr
         records = json.loads((out / index.INDEX_FILE).read_text())["runs"]
         assert {r["name"]: r["status"] for r in records}[going[0].name] == "interrupted"
@@ -185,7 +186,7 @@ def test_interrupted_survey_resumes_to_the_uninterrupted_csv(grid_survey, env, s
     assert "restart from checkpoint" in log and "tdek: restarting from t =" in log
     resumed = {r["name"]: r for r in read_rows(out / "survey.csv")}
     reference = {r["name"]: r for r in read_rows(reference_dir / "survey.csv")}
-    assert len(resumed) == (2 if sig == signal.SIGINT else 1)
+    assert len(resumed) == (2 if clean else 1)
     for run_name, row in resumed.items():
         ref = reference[run_name]
         physics = [k for k in row if k not in NON_PHYSICS and k != "orbit.beta"]

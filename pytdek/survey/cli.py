@@ -4,13 +4,14 @@ survey: validate the file and every run (``tdek --check``; exit 2 for an invalid
 nothing run), decide per run what to do (skip / restart / fresh, pytdek.survey.index),
 relax the missing stars first (one task per star, in parallel), run the rest on Dask,
 then write survey_index.json, survey.csv and the plots. Exit 0 when every run completed,
-1 when some failed, 130 when stopped by Ctrl-C (re-run the command to resume).
+1 when some failed, 130 when stopped by Ctrl-C or SIGTERM (re-run the command to resume).
 survey-report: redraw the plots from survey.csv (and the run directories for Mdot).
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -142,14 +143,23 @@ def _client(survey, scheduler: str | None, n_runs: int):
     return Client(cluster), cluster, threads
 
 
+def _stop_on_term(signum, frame):
+    raise KeyboardInterrupt
+
+
 def survey(path: str, scheduler: str | None = None, job_script: bool = False) -> int:
     """The `survey` command; a Ctrl-C outside the runs (checking, plotting) also exits 130,
-    the state on disk being whole at every moment (atomic records)."""
+    the state on disk being whole at every moment (atomic records). SIGTERM (``kill PID``)
+    stops it the same way: a survey started in the background by a script has SIGINT
+    ignored, and a batch system ends a job with SIGTERM."""
+    previous = signal.signal(signal.SIGTERM, _stop_on_term)
     try:
         return _survey(path, scheduler, job_script)
     except KeyboardInterrupt:
         print("survey: stopped; run the same command again to resume", flush=True)
         return EXIT_STOPPED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _survey(path: str, scheduler: str | None, job_script: bool) -> int:

@@ -189,7 +189,7 @@ def run_task(job: dict, star=None) -> dict:
 
 def run_all(client, star_jobs: list, run_jobs: list, progress, stop_file: Path) -> bool:
     """Submit the star tasks, then the runs (each after its star); report every finished
-    run to ``progress``. Returns False when stopped by Ctrl-C (SIGINT)."""
+    run to ``progress``. Returns False when stopped by Ctrl-C (SIGINT) or SIGTERM (cli.py)."""
     stars = {}
     for job in star_jobs:
         stars[job["label"]] = client.submit(star_task, job, key=f"star-{job['label']}", pure=False)

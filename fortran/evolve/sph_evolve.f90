@@ -167,14 +167,7 @@ contains
       first_substep = .true.
       if (cfg%timestep%global_timestep) parts%level(1:parts%n) = maxval(parts%level(1:parts%n))
       ! every particle opens a step at the synchronisation point
-      n_metric = 0
-      !$omp parallel do schedule(dynamic, 64) private(s) reduction(+:n_metric)
-      do k = 1, parts%n
-         s = step_ticks(parts%level(k), cfg%timestep%max_level)
-         call open_step(cfg, parts, k, real(s, dp)*tick_dt, n_metric)
-      end do
-      !$omp end parallel do
-      timer%metric_evaluations = timer%metric_evaluations + n_metric
+      call open_steps(cfg, parts, tick_dt, .true., timer)
 
       do while (tick < total)
          call timer_start(timer, part_timestep)
@@ -265,17 +258,7 @@ contains
                elapsed = real(tick, dp)*tick_dt
             end if
          end if
-         if (.not. (final_substep .or. forced)) then
-            n_metric = 0
-            !$omp parallel do schedule(dynamic, 64) reduction(+:n_metric)
-            do k = 1, parts%n
-               if (.not. parts%active(k)) cycle
-               call open_step(cfg, parts, k, real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt, &
-                              n_metric)
-            end do
-            !$omp end parallel do
-            timer%metric_evaluations = timer%metric_evaluations + n_metric
-         end if
+         if (.not. (final_substep .or. forced)) call open_steps(cfg, parts, tick_dt, .false., timer)
          ! the accreted and captured particles go now, so that no later sum sees them
          if (any(parts%remove(1:parts%n))) then
             do k = 1, parts%n
@@ -345,6 +328,25 @@ contains
       end do
       !$omp end parallel do
    end subroutine shift_to_predicted
+
+   !> the opening kicks of every particle (all) or of the active ones, on their levels
+   subroutine open_steps(cfg, parts, tick_dt, all, timer)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      real(dp), intent(in) :: tick_dt
+      logical, intent(in) :: all
+      type(timing_t), intent(inout) :: timer
+      integer(i8) :: n_metric
+      integer :: k
+      n_metric = 0
+      !$omp parallel do schedule(dynamic, 64) reduction(+:n_metric)
+      do k = 1, parts%n
+         if (.not. (all .or. parts%active(k))) cycle
+         call open_step(cfg, parts, k, real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt, n_metric)
+      end do
+      !$omp end parallel do
+      timer%metric_evaluations = timer%metric_evaluations + n_metric
+   end subroutine open_steps
 
    !> opening half kick of a step of length dt; with hole substeps, also the hole's flow
    !! over the step (see the header), n_eval counting its acceleration evaluations

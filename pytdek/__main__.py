@@ -24,6 +24,9 @@ def main(argv=None) -> int:
                       help="use a running Dask scheduler instead of a local cluster")
     p_sv.add_argument("--job-script", action="store_true",
                       help="print the batch job script of the [cluster] section and exit")
+    p_sv.add_argument("--collect", action="store_true",
+                      help="run nothing: write survey.csv and the plots from the runs on disk "
+                           "(a survey in progress, or stopped)")
     p_rep = sub.add_parser("survey-report", help="redraw survey.csv and plots from a survey's directory")
     p_rep.add_argument("output_dir")
     p_an = sub.add_parser("analyse", help="summary.json and plots for a tde output directory")
@@ -56,7 +59,7 @@ def main(argv=None) -> int:
         return prepare_star(args.namelist, args.set)
     if args.command == "survey":
         from .survey import cli
-        return cli.survey(args.file, scheduler=args.scheduler, job_script=args.job_script)
+        return cli.survey(args.file, scheduler=args.scheduler, job_script=args.job_script, collect=args.collect)
     if args.command == "survey-report":
         from .survey import cli
         return cli.report_command(args.output_dir)

@@ -128,6 +128,20 @@ def test_second_invocation_skips_every_run(grid_survey, env):
     assert [r["attempts"] for r in records] == [1, 1, 1, 1]
 
 
+def test_collect_writes_the_csv_from_the_runs_on_disk(grid_survey, env):
+    """--collect runs nothing and changes no record: the CSV it writes is the survey's"""
+    out, path, _ = grid_survey
+    _, environ = env
+    csv_before = (out / "survey.csv").read_text()
+    records_before = {p: p.read_text() for p in out.glob(f"*/{index.RECORD_FILE}")}
+    (out / "survey.csv").unlink()
+    result = run_survey(environ, "survey", str(path), "--collect", cwd=path.parent)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert (out / "survey.csv").read_text() == csv_before
+    assert {p: p.read_text() for p in out.glob(f"*/{index.RECORD_FILE}")} == records_before
+    assert "Dask" not in result.stdout
+
+
 def test_survey_report_redraws_from_the_csv(grid_survey, env):
     out, _, _ = grid_survey
     _, environ = env

@@ -147,14 +147,14 @@ def _stop_on_term(signum, frame):
     raise KeyboardInterrupt
 
 
-def survey(path: str, scheduler: str | None = None, job_script: bool = False) -> int:
+def survey(path: str, scheduler: str | None = None, job_script: bool = False, collect: bool = False) -> int:
     """The `survey` command; a Ctrl-C outside the runs (checking, plotting) also exits 130,
     the state on disk being whole at every moment (atomic records). SIGTERM (``kill PID``)
     stops it the same way: a survey started in the background by a script has SIGINT
     ignored, and a batch system ends a job with SIGTERM."""
     previous = signal.signal(signal.SIGTERM, _stop_on_term)
     try:
-        return _survey(path, scheduler, job_script)
+        return _survey(path, scheduler, job_script, collect)
     except KeyboardInterrupt:
         print("survey: stopped; run the same command again to resume", flush=True)
         return EXIT_STOPPED
@@ -162,7 +162,7 @@ def survey(path: str, scheduler: str | None = None, job_script: bool = False) ->
         signal.signal(signal.SIGTERM, previous)
 
 
-def _survey(path: str, scheduler: str | None, job_script: bool) -> int:
+def _survey(path: str, scheduler: str | None, job_script: bool, collect: bool = False) -> int:
     try:
         sv = spec.load(path)
     except spec.SpecError as err:
@@ -177,6 +177,10 @@ def _survey(path: str, scheduler: str | None, job_script: bool) -> int:
         cluster.close()
         return EXIT_OK
     params, errors = _resolve_all(sv)
+    if collect:  # the records as they are on disk; nothing runs, no record changes
+        records = {run.name: index.read_record(run.run_dir)
+                   or index.new_record(run, params.get(run.name), error=errors.get(run.name)) for run in sv.runs}
+        return _write_results(sv, records, stopped=False)
     sv.output_dir.mkdir(parents=True, exist_ok=True)
     stop_file = sv.output_dir / index.STOP_FILE
     stop_file.unlink(missing_ok=True)
@@ -234,6 +238,12 @@ def _survey(path: str, scheduler: str | None, job_script: bool) -> int:
         for run in todo:
             records[run.name] = index.read_record(run.run_dir) or records[run.name]
     stop_file.unlink(missing_ok=True)
+    return _write_results(sv, records, stopped)
+
+
+def _write_results(sv, records: dict, stopped: bool) -> int:
+    """survey_index.json, survey.csv and the plots from the records; the exit status"""
+    sv.output_dir.mkdir(parents=True, exist_ok=True)
     index.write_index(sv, records)
     ordered = [records[run.name] for run in sv.runs]
     columns, rows = report.csv_rows(sv.varying_keys, ordered)

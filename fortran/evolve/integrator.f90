@@ -14,7 +14,7 @@
 !! With &numerics hole_substeps (sph_evolve.f90) an SPH particle's step is split (Strang):
 !! a half kick of the force's part of the acceleration, the hole's geodesic flow over the
 !! step on fourth-order substeps (hole_flow), and the closing half kick of the force's part
-!! (split_kick), implicit in v. Eq. (3.16) is linear in F at fixed (x, v), so the force's
+!! (implicit_kick with force_part), implicit in v. Eq. (3.16) is linear in F at fixed (x, v), so the force's
 !! part is a(x, v, F) - a(x, v, 0) (docs/decisions/hole-substeps.md).
 module integrator
    use kinds, only: dp
@@ -39,7 +39,7 @@ module integrator
    !> substeps of the hole's flow in one SPH step: at most this many (near the horizon)
    integer, parameter, public :: max_hole_substeps = 1024
 
-   public :: implicit_kick, kdk_step, kdk4_step, hole_flow, split_kick
+   public :: implicit_kick, kdk_step, kdk4_step, hole_flow
 
 contains
 
@@ -72,22 +72,36 @@ contains
    !! does not depend on v (velocity_dependent = .false.: Newtonian) needs one evaluation.
    !! ok = .false. when it does not converge or leaves the light cone.
    subroutine implicit_kick(st, x, v_half, v_guess, velocity_dependent, force, half_dt, tol, &
-                            v_new, a_new, lorentz, ok, n_eval)
+                            v_new, a_new, lorentz, ok, n_eval, force_part)
       class(spacetime_t), intent(in) :: st
       real(dp), intent(in) :: x(3), v_half(3), v_guess(3), force(0:3), half_dt, tol
       logical, intent(in) :: velocity_dependent
       real(dp), intent(out) :: v_new(3), a_new(3), lorentz
       logical, intent(out) :: ok
       integer, intent(inout) :: n_eval
-      real(dp) :: v_next(3), change
+      !> .true.: kick with the force's part alone, a(x, v, F) - a(x, v, 0) (the closing kick of
+      !! a split step, after the hole's flow); a_new is still the whole acceleration
+      logical, intent(in), optional :: force_part
+      real(dp), parameter :: no_force(0:3) = 0.0_dp
+      real(dp) :: v_next(3), change, a_hole(3), lorentz_hole
       integer :: iteration
+      logical :: split
+      split = .false.
+      if (present(force_part)) split = force_part
       v_new = v_guess
       ok = .false.
       do iteration = 1, max_kick_iterations
          call st%acceleration(x, v_new, force, a_new, lorentz)
          n_eval = n_eval + 1
          if (.not. (lorentz > 0.0_dp .and. all(abs(a_new) <= huge(1.0_dp)))) return
-         v_next = v_half + half_dt*a_new
+         if (split) then
+            call st%acceleration(x, v_new, no_force, a_hole, lorentz_hole)
+            n_eval = n_eval + 1
+            if (.not. all(abs(a_hole) <= huge(1.0_dp))) return
+            v_next = v_half + half_dt*(a_new - a_hole)
+         else
+            v_next = v_half + half_dt*a_new
+         end if
          change = maxval(abs(v_next - v_new))
          v_new = v_next
          ! a(x) alone: a_new is already the acceleration at v_new
@@ -152,36 +166,5 @@ contains
          if (.not. ok) return
       end do
    end subroutine hole_flow
-
-   !> the closing half kick of a split step, v_new = v_flow + half_dt [a(x, v_new, F) - a(x, v_new, 0)]:
-   !! the force's part of eq. (3.16), by fixed-point iteration from v_flow as implicit_kick;
-   !! a_new = a(x, v_new, F), the whole acceleration, and lorentz at v_new
-   subroutine split_kick(st, x, v_flow, velocity_dependent, force, half_dt, tol, v_new, a_new, lorentz, ok, n_eval)
-      class(spacetime_t), intent(in) :: st
-      real(dp), intent(in) :: x(3), v_flow(3), force(0:3), half_dt, tol
-      logical, intent(in) :: velocity_dependent
-      real(dp), intent(out) :: v_new(3), a_new(3), lorentz
-      logical, intent(out) :: ok
-      integer, intent(inout) :: n_eval
-      real(dp), parameter :: no_force(0:3) = 0.0_dp
-      real(dp) :: v_next(3), a_hole(3), lorentz_hole, change
-      integer :: iteration
-      v_new = v_flow
-      ok = .false.
-      do iteration = 1, max_kick_iterations
-         call st%acceleration(x, v_new, force, a_new, lorentz)
-         call st%acceleration(x, v_new, no_force, a_hole, lorentz_hole)
-         n_eval = n_eval + 2
-         if (.not. (lorentz > 0.0_dp .and. all(abs(a_new) <= huge(1.0_dp)) .and. all(abs(a_hole) <= huge(1.0_dp)))) &
-            return
-         v_next = v_flow + half_dt*(a_new - a_hole)
-         change = maxval(abs(v_next - v_new))
-         v_new = v_next
-         if (.not. velocity_dependent .or. change <= tol*(maxval(abs(v_new)) + tol)) then
-            ok = .true.
-            return
-         end if
-      end do
-   end subroutine split_kick
 
 end module integrator

@@ -38,7 +38,7 @@ module sph_evolve
    use kinds, only: dp, i8
    use particles, only: particles_t, particles_permute, particles_compact
    use spacetime_interface, only: spacetime_t
-   use integrator, only: implicit_kick, kdk_step, hole_flow, split_kick, max_hole_substeps, integrator_options_t
+   use integrator, only: implicit_kick, kdk_step, hole_flow, max_hole_substeps, integrator_options_t
    use orbits, only: radial_function
    use accretion, only: accretion_record_t, accretion_append
    use timestep, only: timestep_options_t, ticks_per_sync, step_ticks, level_for_dt, coarsest_allowed_level, orbital_timestep, &
@@ -444,8 +444,9 @@ contains
          call force_covector(cfg, parts, k, force)
          if (split_steps(cfg) .and. parts%vflow(1, k) < not_split) then
             ! the force's closing half kick after the hole's flow
-            call split_kick(cfg%st, parts%pos(:, k), parts%vflow(:, k), cfg%relativistic, force, 0.5_dp*dt, &
-                            cfg%integrator%kick_tolerance, v_new, a_new, lorentz_new, converged, n_eval)
+            call implicit_kick(cfg%st, parts%pos(:, k), parts%vflow(:, k), parts%vflow(:, k), cfg%relativistic, &
+                               force, 0.5_dp*dt, cfg%integrator%kick_tolerance, v_new, a_new, lorentz_new, &
+                               converged, n_eval, force_part=.true.)
          else
             ! guess: the closing half kick with the acceleration of the step's start, which the
             ! opening kick put into vhalf - vel

@@ -1,5 +1,5 @@
 """&numerics hole_substeps (fortran/evolve/sph_evolve.f90, integrator.f90 hole_flow and
-split_kick; docs/decisions/hole-substeps.md): each SPH step is split into half kicks of the
+implicit_kick with force_part; docs/decisions/hole-substeps.md): each SPH step is split into half kicks of the
 star's own forces around the hole's geodesic flow on fourth-order substeps.
 
 Checked against conservation laws, not against the engine: a star's passage of pericentre

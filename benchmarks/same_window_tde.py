@@ -12,7 +12,7 @@ measure of the records before 0.6.
 
 Usage:
     ./tdek python benchmarks/same_window_tde.py [--n 103806] [--window 60] [--threads 2]
-        [--repeats 2] [--engine LABEL=PATH[@NUMERICS] ...] [--out FILE.md]
+        [--repeats 2] [--engine LABEL=PATH[@NUMERICS] ...] [--star FILE.h5] [--out FILE.md]
 NUMERICS, optional, is the body of a &numerics group for that engine's runs, e.g.
     --engine split=build/tdek unsplit="build/tdek@hole_substeps = .false."
 The issue's figures for Phantom (22.3 updates per particle, energy 4e-5 over the same
@@ -58,11 +58,18 @@ def start_time_m(engine: str, workdir: Path) -> float:
     return load(snapshot_paths(out)[0]).time_since_pericentre
 
 
+NO_OUTPUT_IN_WINDOW = 1.0e9   # M: the next output after the start is at pericentre
+
+
 def run(engine: str, star_file: Path, out: Path, window: float, threads: int, t_end: float,
         numerics: str = "") -> dict:
     nml = out.with_suffix(".nml")
+    # outputs fall at pericentre + k dt_output: with dt_output = window one fell inside the window
+    # (at -2160 M for beta = 1), a synchronisation of every particle that split the window into
+    # 31.9 + 28.1 M and put the steps on those grids. With no output inside, the window's end is
+    # its only synchronisation and the steps are window / 2^l, Phantom's dtmax grid.
     nml.write_text(f"&run scene = 'tde' output_dir = '{out}' t_end = {t_end:.12g} t_unit = 'M'\n"
-                   f"     dt_output = {window:.12g} dt_checkpoint = 1.0e9 overwrite = .true. /\n"
+                   f"     dt_output = {NO_OUTPUT_IN_WINDOW:.12g} dt_checkpoint = 1.0e9 overwrite = .true. /\n"
                    f"&blackhole mass_msun = {BH_MASS_MSUN} spin = 0.0 coords = 'KS' /\n"
                    f"&star mass_msun = 1.0 radius_rsun = 1.0 ic_file = '{star_file}' /\n"
                    f"&orbit beta = 1.0 r0_rt = {R0_RT} /\n"
@@ -94,6 +101,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--engine", nargs="+", default=None, help="LABEL=PATH (default: this checkout's)")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--star", type=Path, default=None,
+                    help="a tdek star file (ic_file, star units) to use instead of the lattice star; --n is then ignored")
     args = ap.parse_args()
     engines = [e.split("=", 1) for e in args.engine] if args.engine else [["tdek", str(engine_path())]]
     numerics = {}
@@ -101,7 +110,7 @@ def main() -> None:
         pair[1], _, numerics[pair[0]] = pair[1].partition("@")
     results = {label: [] for label, _ in engines}
     with tempfile.TemporaryDirectory() as tmp:
-        star_file = placed_star(Path(tmp) / "lattice.h5", args.n)
+        star_file = args.star.resolve() if args.star else placed_star(Path(tmp) / "lattice.h5", args.n)
         t_end = start_time_m(engines[0][1], Path(tmp)) + args.window
         for rep in range(args.repeats):
             for label, path in engines:
@@ -121,7 +130,8 @@ def main() -> None:
     table = markdown_table(["engine", "updates / particle", "substeps", "finest step [M]", "energy error",
                             "energy error (Newtonian-limit measure)", "wall s (per round)"], rows)
     ratios = ", ".join(f"{label}: {min(x['wall_s'] for x in results[label]) / base:.2f}" for label, _ in engines)
-    text = (f"N = {args.n} (unrelaxed lattice polytrope), window {args.window:g} M from r0 = 5 r_t, beta = 1, KS a* = 0, "
+    star_text = f"star {args.star}" if args.star else f"N = {args.n} (unrelaxed lattice polytrope)"
+    text = (f"{star_text}, window {args.window:g} M from r0 = 5 r_t, beta = 1, KS a* = 0, "
             f"{args.threads} threads, {args.repeats} interleaved rounds.\n\n{table}\n\n"
             f"Best wall time relative to {engines[0][0]}: {ratios}.\n")
     print(text)

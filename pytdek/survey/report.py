@@ -255,10 +255,17 @@ def _pyplot():
     return plt
 
 
+LABELLED_MANTISSAS = (1, 2, 3, 4, 5, 7)  # minor ticks labelled on a log beta axis (not 6, 8, 9: crowded)
+
+
 def _plain_beta_ticks(ax) -> None:
-    """beta on a log axis labelled 1, 2, 4 ... rather than 10^0, 2 x 10^0."""
+    """beta on a log axis labelled 0.5, 0.7, 1, 2, 3 ... rather than 10^0, 2 x 10^0."""
     from matplotlib.ticker import FuncFormatter
-    plain = FuncFormatter(lambda v, _pos: f"{v:g}")
+
+    def label(v, _pos):
+        mantissa = v / 10.0 ** math.floor(math.log10(v) + 1e-9) if v > 0 else 0.0
+        return f"{v:g}" if any(abs(mantissa - m) < 1e-6 for m in LABELLED_MANTISSAS) else ""
+    plain = FuncFormatter(label)
     ax.xaxis.set_major_formatter(plain)
     ax.xaxis.set_minor_formatter(plain)
 

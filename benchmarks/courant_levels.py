@@ -24,9 +24,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pytdek import sph, star
+from pytdek.constants import C_CGS, GM_SUN_CGS, RSUN_CM
 
-T_DYN_SUN_S = 1592.9          # sqrt(R_sun^3 / (G M_sun))
-GM_OVER_C3_1E6_S = 4.9255     # GM/c^3 of a 1e6 Msun hole
+T_DYN_SUN_S = (RSUN_CM**3 / GM_SUN_CGS) ** 0.5      # the star's time unit, sqrt(R_sun^3 / (G M_sun))
+GM_OVER_C3_1E6_S = 1.0e6 * GM_SUN_CGS / C_CGS**3   # GM/c^3 of a 1e6 Msun hole
 GAMMA = 5.0 / 3.0
 SCALES = (0.97, 0.98, 0.99, 1.0, 1.01, 1.02, 1.03, 1.05, 1.1, 1.2, 1.5, 2.0)
 

@@ -15,8 +15,9 @@ Usage:
         [--repeats 2] [--engine LABEL=PATH[@NUMERICS] ...] [--star FILE.h5] [--out FILE.md]
 NUMERICS, optional, is the body of a &numerics group for that engine's runs, e.g.
     --engine split=build/tdek unsplit="build/tdek@hole_substeps = .false."
-The issue's figures for Phantom (22.3 updates per particle, energy 4e-5 over the same
-window, N = 103,806, Courant 0.3) are quoted, not measured here.
+Phantom is not run by this script. Its figures on this window, measured side by side with a
+build outside the repository on Phantom's own N = 103,806 star (pass that star with --star),
+are in docs/results/same-window-tde.md: 22.34 updates per particle, energy error 1.13e-4.
 """
 
 from __future__ import annotations

@@ -253,7 +253,7 @@ contains
          call timer_start(timer, part_timestep)
          if (.not. final_substep .and. present(elapsed)) then
             if (stop_here(tick, total, wall_start)) then
-               call force_synchronisation(parts)
+               call force_synchronisation(cfg, parts, tick, tick_dt)
                forced = .true.
                elapsed = real(tick, dp)*tick_dt
             end if
@@ -294,13 +294,21 @@ contains
    end subroutine count_events
 
    !> a forced synchronisation at the current substep (a stop was requested): the
-   !! particles in mid-step end their step here with their predicted state (the velocity
-   !! and u of the prediction, the density from the continuity equation), first-order for
-   !! that one step; the particles that just closed keep their state. Afterwards every
-   !! particle is at the same time, and a checkpoint there is a complete state.
-   subroutine force_synchronisation(parts)
+   !! particles in mid-step end their step here with their predicted state (the position
+   !! on the parabola of their step, as the forces saw it, the velocity and u of the
+   !! prediction, the density from the continuity equation), first-order for that one
+   !! step; the particles that just closed keep their state. Afterwards every particle is
+   !! at the same time, and a checkpoint there is a complete state. (A mid-step particle
+   !! sits on the chord of its step, off the parabola by tau (S - tau) a / 2; with the
+   !! hole's pull in a that is up to S^2 |a| / 8, an energy error of the order of the
+   !! star's own binding energy per unit mass for the long steps of its envelope.)
+   subroutine force_synchronisation(cfg, parts, tick, tick_dt)
+      type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
+      integer(i8), intent(in) :: tick
+      real(dp), intent(in) :: tick_dt
       integer :: k
+      call shift_to_predicted(cfg, parts, tick, tick_dt, 1.0_dp)
       !$omp parallel do schedule(static)
       do k = 1, parts%n
          if (parts%remove(k) .or. parts%active(k)) cycle

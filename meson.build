@@ -1,5 +1,5 @@
 project('tdek', 'fortran', 'c',
-  version : '0.6.0',
+  version : '0.6.1',
   meson_version : '>=1.1.0',
   default_options : ['buildtype=release', 'optimization=3', 'warning_level=1'])
 

@@ -300,8 +300,8 @@ contains
    !! step; the particles that just closed keep their state. Afterwards every particle is
    !! at the same time, and a checkpoint there is a complete state. (A mid-step particle
    !! sits on the chord of its step, off the parabola by tau (S - tau) a / 2; with the
-   !! hole's pull in a that is up to S^2 |a| / 8, an energy error of the order of the
-   !! star's own binding energy per unit mass for the long steps of its envelope.)
+   !! hole's pull in a that is up to S^2 |a| / 8, about 1e-2 R* for the envelope's steps
+   !! at r ~ 100 M; docs/decisions/stop-on-signal.md, session 8.)
    subroutine force_synchronisation(cfg, parts, tick, tick_dt)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts

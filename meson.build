@@ -1,7 +1,10 @@
 project('tdek', 'fortran', 'c',
   version : '0.6.1',
   meson_version : '>=1.1.0',
-  default_options : ['buildtype=release', 'optimization=3', 'warning_level=1'])
+  # b_lto: link-time optimisation lets gfortran inline across modules (the kernel's
+  # polynomials into density, hydro and gravity); outputs bit-identical, 5-10 % faster
+  # (docs/decisions/build-flags.md)
+  default_options : ['buildtype=release', 'optimization=3', 'warning_level=1', 'b_lto=true'])
 
 # Fortran engine: one static library used by the executable and the f2py extension.
 # Keep one file per line: parallel branches then merge without conflicts.

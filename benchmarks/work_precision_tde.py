@@ -79,6 +79,7 @@ SETTINGS = {
     "eta_force=0.5": {"eta_force": 0.5},
     "limiter_levels=2": {"limiter_levels": 2},
     "theta_open=0.3": {"theta_open": 0.3},
+    "theta_open=0.6": {"theta_open": 0.6},
     "theta_open=0.7": {"theta_open": 0.7},
     "kick_tolerance=1e-8": {"kick_tolerance": 1.0e-8},
     "eta_orbit=0.01": {"eta_orbit": 0.01},

@@ -52,8 +52,8 @@ contains
       divv = 0.0_c_double
       curlv = 0.0_c_double
       nfail = 0
-      ps = pos
-      ms = mass
+      allocate (ps, source=pos)
+      allocate (ms, source=mass)
       hs = max(h, 0.0_c_double)
       call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
@@ -90,7 +90,7 @@ contains
       integer :: j, e, nf, emax
       lists = 0
       counts = 0
-      ps = pos
+      allocate (ps, source=pos)
       allocate (ms(n), hs(n), source=0.0_c_double)
       ms = 1.0_c_double
       call tree_build_sorted(t, n, ps, ms, hs, e)
@@ -126,9 +126,9 @@ contains
       integer :: e
       acc = 0.0_c_double
       pot = 0.0_c_double
-      ps = pos
-      ms = mass
-      hs = h
+      allocate (ps, source=pos)
+      allocate (ms, source=mass)
+      allocate (hs, source=h)
       call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 1 + 2*(e/2)
@@ -188,9 +188,9 @@ contains
       acc_gravity_gradh = 0.0_c_double
       dudt = 0.0_c_double
       vsig = 0.0_c_double
-      ps = pos
-      ms = mass
-      hs = h
+      allocate (ps, source=pos)
+      allocate (ms, source=mass)
+      allocate (hs, source=h)
       call tree_build_sorted(t, n, ps, ms, hs, e)
       if (e /= 0) then
          ierr = 1 + 2*(e/2)

@@ -474,7 +474,7 @@ contains
       integer :: n, n_usable
       n = parts%n
       k_poly = 0.0_dp
-      usable = parts%rho(1:n) > 0.0_dp .and. parts%u(1:n) > 0.0_dp
+      allocate (usable, source=(parts%rho(1:n) > 0.0_dp .and. parts%u(1:n) > 0.0_dp))
       n_usable = count(usable)
       if (n_usable == 0) return
       values = pack((gamma - 1.0_dp)*parts%u(1:n)/max(parts%rho(1:n), tiny(1.0_dp))**(gamma - 1.0_dp), usable)

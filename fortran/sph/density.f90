@@ -181,16 +181,16 @@ contains
       call tree_nodes_near(leaves, x, rs, .false., sub, ns)
       do js = 1, ns
          j = sub(js)
-         if (nnb + leaves%last(j) - leaves%first(j) + 1 > size(nbk)) &
-            call grow(nbk, nbr, nnb + leaves%last(j) - leaves%first(j) + 1)
+         ! one slot more than the leaf's particles: each is written at nnb + 1 and kept by
+         ! advancing nnb, branch-free (the test is unpredictable)
+         if (nnb + leaves%last(j) - leaves%first(j) + 2 > size(nbk)) &
+            call grow(nbk, nbr, nnb + leaves%last(j) - leaves%first(j) + 2)
          do k = leaves%first(j), leaves%last(j)
             d = pos(:, k) - x
             r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
-            if (r2 < rs2) then
-               nnb = nnb + 1
-               nbk(nnb) = k
-               nbr(nnb) = sqrt(r2)
-            end if
+            nbk(nnb + 1) = k
+            nbr(nnb + 1) = sqrt(r2)
+            nnb = nnb + merge(1, 0, r2 < rs2)
          end do
       end do
    end subroutine filter_leaves

@@ -575,20 +575,20 @@ contains
       integer, intent(out) :: nsub
       integer :: j
       real(dp) :: g(3), r
-      if (.not. allocated(sub)) allocate (sub(max(nodes%count, nodes_initial_capacity)))
-      if (size(sub) < nodes%count) then
+      ! one slot more than entries: every entry is written at nsub + 1 and kept by
+      ! advancing nsub, which the compiler makes branch-free (the test is unpredictable)
+      if (.not. allocated(sub)) allocate (sub(max(nodes%count + 1, nodes_initial_capacity)))
+      if (size(sub) < nodes%count + 1) then
          deallocate (sub)
-         allocate (sub(2*nodes%count))
+         allocate (sub(2*nodes%count + 1))
       end if
       nsub = 0
       do j = 1, nodes%count
          g = max(0.0_dp, nodes%lo(:, j) - x, x - nodes%hi(:, j))
          r = radius
          if (symmetric) r = max(radius, kernel_radius*nodes%hmax(j))
-         if (g(1)*g(1) + g(2)*g(2) + g(3)*g(3) < r*r) then
-            nsub = nsub + 1
-            sub(nsub) = j
-         end if
+         sub(nsub + 1) = j
+         nsub = nsub + merge(1, 0, g(1)*g(1) + g(2)*g(2) + g(3)*g(3) < r*r)
       end do
    end subroutine tree_nodes_near
 

@@ -12,14 +12,18 @@ and the fraction farther than 1.5 R*: the tidal tail that a spurious energy inje
 makes, and that the uninterrupted run does not have.
 
     ./tdek python benchmarks/signal_restart_tde.py [--engine PATH] [--kill-after 20 40 60]
-        [--star FILE.h5] [--workdir DIR]
+        [--stop-after-substeps 300 400] [--star FILE.h5] [--workdir DIR]
 
-The stop times depend on the machine's speed: choose --kill-after so that some stops fall
-in the last few hundred M before pericentre (t = 2429 M), where the 0.5.0 engine failed.
+--kill-after sends SIGTERM after so many wall seconds: the stop times depend on the
+machine's speed. --stop-after-substeps places the stop on a substep instead (the engine's
+test hook TDEK_STOP_AFTER_SUBSTEPS, fortran/base/signals.f90), the same in every run and
+on every machine: substep 400 is t = 1893 M, in the last few hundred M before pericentre
+(t = 2429 M) where engines up to 0.6.1 failed (docs/decisions/stop-on-signal.md).
 """
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import signal
 import subprocess
@@ -51,9 +55,14 @@ def sets(out: Path, star: Path) -> list[str]:
     return args
 
 
-def run(engine: str, out: Path, star: Path, *extra: str, kill_after: float | None = None) -> str:
+def run(engine: str, out: Path, star: Path, *extra: str, kill_after: float | None = None,
+        stop_substep: int | None = None) -> str:
     cmd = [engine, str(BASE), *sets(out, star), *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    env = dict(os.environ)
+    env.pop("TDEK_STOP_AFTER_SUBSTEPS", None)
+    if stop_substep is not None:
+        env["TDEK_STOP_AFTER_SUBSTEPS"] = str(stop_substep)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     if kill_after is not None:
         time.sleep(kill_after)
         proc.send_signal(signal.SIGTERM)
@@ -76,7 +85,8 @@ def tail(path: Path) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--engine", default=str(engine_path()))
-    ap.add_argument("--kill-after", type=float, nargs="+", default=[20.0, 40.0, 60.0])
+    ap.add_argument("--kill-after", type=float, nargs="+", default=[])
+    ap.add_argument("--stop-after-substeps", type=int, nargs="+", default=[])
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--star", type=Path, default=None,
                     help="relaxed star file (default: the pipeline's cached N = 5000 star)")
@@ -92,19 +102,24 @@ def main() -> None:
           f"| fraction beyond {TAIL_RADIUS} R* |")
     print("|---|---|---|---|---|")
     print(f"| uninterrupted | — | — | {r99:.3f} | {frac:.4f} |")
-    for delay in args.kill_after:
-        out = work / f"stopped_{delay:g}s"
-        text = run(args.engine, out, star, "--set", "run.overwrite=.true.", kill_after=delay)
+    if not (args.kill_after or args.stop_after_substeps):
+        args.stop_after_substeps = [300, 400]
+    stops = [("s", d) for d in args.kill_after] + [("substep", n) for n in args.stop_after_substeps]
+    for kind, value in stops:
+        label = f"SIGTERM after {value:g} s" if kind == "s" else f"stop in substep {value}"
+        out = work / (f"stopped_{value:g}s" if kind == "s" else f"stopped_substep{value}")
+        text = run(args.engine, out, star, "--set", "run.overwrite=.true.",
+                   kill_after=value if kind == "s" else None, stop_substep=value if kind == "substep" else None)
         stop = re.search(r"stopped by signal \d+ at t =\s*([0-9.Ee+-]+)", text)
         if stop is None:
-            print(f"| SIGTERM after {delay:g} s | not stopped (the run ended first) | | | |")
+            print(f"| {label} | not stopped (the run ended first) | | | |")
             continue
         run(args.engine, out, star, "--set", "run.restart=.true.")
         a, _ = positions(snaps[1])
         b, _ = positions(out / snaps[1].name)
         d = np.linalg.norm(a - b, axis=1)
         r99, frac = tail(out / snaps[-1].name)
-        print(f"| SIGTERM after {delay:g} s, restart | {float(stop.group(1)):.0f} | {d.max():.3g} / "
+        print(f"| {label}, restart | {float(stop.group(1)):.0f} | {d.max():.3g} / "
               f"{np.median(d):.3g} | {r99:.3f} | {frac:.4f} |")
 
 

@@ -8,6 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -414,3 +415,61 @@ def test_sigterm_stops_an_sph_run_within_seconds_even_far_from_an_output(tmp_pat
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "out" / "relaxed_star.h5").exists() and (tmp_path / "out" / "snap_0001.h5").exists()
     assert np.all(np.diff(evolution_times(tmp_path / "out" / "evolution.csv")) > 0)
+
+
+def test_a_stop_in_mid_interval_checkpoints_a_state_a_restart_can_start_from(tmp_path):
+    """A stop request in mid-interval (placed on substep 30 by the engine's test hook
+    TDEK_STOP_AFTER_SUBSTEPS, where the particles are on three levels). Up to 0.6.1 the
+    engine synchronised there, cutting the steps of the particles in mid-step: they kept
+    their step start's acceleration (8e-3 of the hole's pull here), and their velocities
+    were off by about the hole's jerk times tau^2 / 2; near pericentre that stripped an
+    intact beta = 0.5 star (docs/decisions/stop-on-signal.md, session 9). Now the run goes
+    on to the first substep at which every particle closes its step. Checked: the
+    checkpoint's acceleration is that of its own state (Newtonian hole: exactly the SPH
+    force + self-gravity - x/r^3), and the restarted run conserves the energy as well as
+    the uninterrupted one (test_hole_substeps.py's measure)."""
+    from pytdek import snapshot, star
+    from test_hole_substeps import energy_error
+    ic = star.polytrope_particles(500, gamma=5.0 / 3.0, seed=11)
+    snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
+
+    def groups(out):
+        return {"run": {"scene": "tde", "output_dir": str(tmp_path / out), "t_end": -1.0, "t_unit": "hr",
+                        "dt_output": 10.0},
+                "blackhole": {"mass_msun": 1e6, "spin": 0.0, "coords": "newtonian"},
+                "star": {"ic_file": str(tmp_path / "placed.h5"), "n_particles": 500},
+                "orbit": {"beta": 1.0, "r0_rt": 4.0}}
+
+    whole = run_engine_nml(tmp_path, namelist(**groups("whole")), name="whole.nml")
+    assert whole.returncode == 0, whole.stderr
+    (tmp_path / "stopped.nml").write_text(namelist(**groups("stopped")))
+    env = dict(os.environ, TDEK_STOP_AFTER_SUBSTEPS="30")
+    stop = subprocess.run([str(engine_path()), str(tmp_path / "stopped.nml")], capture_output=True, text=True, env=env)
+    assert stop.returncode == 128 + signal.SIGTERM, stop.stderr
+    checkpoint = (tmp_path / "stopped" / "checkpoint_latest").read_text().strip()
+    with h5py.File(tmp_path / "stopped" / checkpoint) as f:
+        t_stop = f["Header"].attrs["Time"]
+        x = f["PartType0/Coordinates"][:]
+        acc = f["Checkpoint/Accelerations"][:]
+        fluid = f["Checkpoint/SPH_AccSPH"][:] + f["Checkpoint/SPH_AccGrav"][:]
+    hole = -x / np.linalg.norm(x, axis=1)[:, None] ** 3
+    np.testing.assert_allclose(acc, fluid + hole, rtol=0, atol=1e-12 * np.abs(hole).max())
+    snaps = sorted((tmp_path / "whole").glob("snap_[0-9]*.h5"))
+    with h5py.File(snaps[-1]) as f:
+        assert 0.0 < t_stop < f["Header"].attrs["Time"], "the stop must fall inside the run's one interval"
+    env.pop("TDEK_STOP_AFTER_SUBSTEPS")
+    again = subprocess.run([str(engine_path()), str(tmp_path / "stopped.nml"), "--set", "run.restart=.true."],
+                           capture_output=True, text=True, env=env)
+    assert again.returncode == 0, again.stderr
+    uninterrupted = energy_error(snaps)
+    restarted = energy_error(sorted((tmp_path / "stopped").glob("snap_[0-9]*.h5")))
+    assert restarted < 2.0 * uninterrupted + 1e-3, (restarted, uninterrupted)
+
+
+def test_the_stop_hook_refuses_garbage(tmp_path):
+    nml = slow_geodesic(tmp_path)
+    for value in ("0", "-3", "ten", "1.5"):
+        env = dict(os.environ, TDEK_STOP_AFTER_SUBSTEPS=value)
+        result = subprocess.run([str(engine_path()), str(nml)], capture_output=True, text=True, env=env)
+        assert result.returncode == 2 and "TDEK_STOP_AFTER_SUBSTEPS must be a positive integer" in result.stderr, \
+            (value, result.returncode, result.stderr)

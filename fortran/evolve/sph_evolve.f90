@@ -53,7 +53,7 @@ module sph_evolve
    use hydro_options, only: hydro_options_t
    use kernel, only: kernel_radius, eta_default
    use timing
-   use signals, only: signal_received
+   use signals, only: signal_received, signals_count_substep, stop_hook_fired
    implicit none
    private
 
@@ -71,6 +71,10 @@ module sph_evolve
    !! expected to take at most this many wall seconds (the restart is then bit for bit);
    !! otherwise the particles are synchronised at once (force_synchronisation)
    real(dp), parameter :: stop_wait_s = 5.0_dp
+   !> ... and it stops at the first substep where every particle closes its step, or
+   !! after this many wall seconds wherever it is (a queue's grace after SIGTERM is
+   !! typically 30 s or more)
+   real(dp), parameter :: stop_grace_s = 15.0_dp
    !> the plunge test samples R(r) on this many radii from r down to r+ + plunge_closest (r - r+)
    integer, parameter :: plunge_samples = 512
    real(dp), parameter :: plunge_closest = 1.0e-6_dp
@@ -116,21 +120,41 @@ contains
       character(len=*), intent(out) :: msg
       integer :: k
       real(dp) :: dt
+      call start_state(cfg, parts, t, timer, ierr, msg)
+      if (ierr /= 0) return
+      !$omp parallel do schedule(static) private(dt)
+      do k = 1, parts%n
+         dt = wanted_dt(cfg, parts, k)
+         parts%level(k) = min(level_for_dt(dt_sync, dt, cfg%timestep%max_level), cfg%timestep%max_level)
+      end do
+      !$omp end parallel do
+   end subroutine sph_initialise
+
+   !> Gamma, forces, the total acceleration (eq. 3.16 with the hole) and du/dt of every
+   !! particle at its present position and velocity, all active: the state a run starts
+   !! from (a fresh run, and a forced synchronisation, whose checkpoint a restart starts
+   !! from). The levels are left as they are.
+   subroutine start_state(cfg, parts, t, timer, ierr, msg)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      type(tree_t), intent(inout) :: t
+      type(timing_t), intent(inout) :: timer
+      integer, intent(out) :: ierr
+      character(len=*), intent(out) :: msg
+      integer :: k
       parts%vpred(:, 1:parts%n) = parts%vel(:, 1:parts%n)
       parts%active(1:parts%n) = .not. parts%remove(1:parts%n)
       where (parts%alpha(1:parts%n) < cfg%hydro%alpha_min) parts%alpha(1:parts%n) = cfg%hydro%alpha_min
       call lorentz_all(cfg, parts)
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_dp, ierr, msg)
       if (ierr /= 0) return
-      !$omp parallel do schedule(static) private(dt)
+      !$omp parallel do schedule(static)
       do k = 1, parts%n
          call total_acceleration(cfg, parts, k, parts%vel(:, k), parts%acc(:, k), parts%lorentz(k))
-         dt = wanted_dt(cfg, parts, k)
-         parts%level(k) = min(level_for_dt(dt_sync, dt, cfg%timestep%max_level), cfg%timestep%max_level)
          parts%dudt(k) = parts%dudt(k)*merge(parts%lorentz(k), 1.0_dp, cfg%relativistic)
       end do
       !$omp end parallel do
-   end subroutine sph_initialise
+   end subroutine start_state
 
    !> advance all particles through one synchronisation interval of length dt_sync
    !! Particles flagged for removal in a substep (accreted or captured) leave the arrays at
@@ -149,10 +173,10 @@ contains
       real(dp), intent(out), optional :: elapsed
       integer(i8) :: total, tick, t_next, s, t_start
       real(dp) :: tick_dt, dtau
-      integer :: k, n_active, n_bad, n_eval, n_removed
+      integer :: k, n_active, n_present, n_bad, n_eval, n_removed
       integer :: events(n_events), event_sum(n_events)
       integer(i8) :: n_metric
-      logical :: final_substep, first_substep, forced
+      logical :: final_substep, first_substep, forced, all_closed
       real(dp) :: wall_start
 
       ierr = 0
@@ -180,12 +204,14 @@ contains
          tick = t_next
          final_substep = tick == total
          n_active = 0
-         !$omp parallel do schedule(static) private(s, t_start) reduction(+:n_active)
+         n_present = 0
+         !$omp parallel do schedule(static) private(s, t_start) reduction(+:n_active, n_present)
          do k = 1, parts%n
             if (parts%remove(k)) then
                parts%active(k) = .false.
                cycle
             end if
+            n_present = n_present + 1
             parts%pos(:, k) = parts%pos(:, k) + dtau*parts%vhalf(:, k)
             s = step_ticks(parts%level(k), cfg%timestep%max_level)
             t_start = step_start(tick, parts%level(k), cfg%timestep%max_level)
@@ -233,6 +259,7 @@ contains
          call count_events(timer, event_sum)
          call timer_stop(timer, part_metric)
          timer%steps = timer%steps + 1
+         call signals_count_substep()
          timer%particle_updates = timer%particle_updates + n_active
          if (n_bad > 0) then
             write (msg, '(i0,a)') n_bad, ' particle(s) reached a non-finite state or a non-timelike velocity'
@@ -251,8 +278,9 @@ contains
             call timer_stop(timer, part_neighbours)
          end if
          call timer_start(timer, part_timestep)
+         all_closed = n_active == n_present
          if (.not. final_substep .and. present(elapsed)) then
-            if (stop_here(tick, total, wall_start)) then
+            if (stop_here(tick, total, wall_start, all_closed)) then
                call force_synchronisation(cfg, parts, tick, tick_dt)
                forced = .true.
                elapsed = real(tick, dp)*tick_dt
@@ -268,19 +296,36 @@ contains
             if (parts%n == 0) exit
          end if
          call timer_stop(timer, part_timestep)
-         if (forced) exit
+         if (forced) then
+            ! particles that were in mid-step (a stop after stop_grace_s) carry their step
+            ! start's forces and acceleration; a restart's opening kicks need them here
+            if (.not. all_closed) call start_state(cfg, parts, t, timer, ierr, msg)
+            ! levels count halvings of the interval, and the restart's interval is the rest
+            ! of this one: each particle keeps (at most) the length of its step
+            if (ierr == 0) call keep_step_lengths(cfg, parts, real(total - tick, dp)*tick_dt, tick_dt)
+            exit
+         end if
       end do
    end subroutine sph_advance_interval
 
-   !> a stop request (SIGTERM, SIGINT) at tick of total: synchronise here unless the rest of
-   !! the interval (started at wall time wall_start) takes at most stop_wait_s, in which
-   !! case it is finished (the restart is then bit for bit)
-   logical function stop_here(tick, total, wall_start)
+   !> a stop request (SIGTERM, SIGINT) at tick of total. The interval (started at wall
+   !! time wall_start) is finished when its rest is expected to take at most stop_wait_s
+   !! (the restart is then bit for bit). Otherwise the run stops at the first substep at
+   !! which every particle has just closed its step (all_closed): a synchronised state
+   !! like an output's. Only after stop_grace_s without one does it stop where it is, and
+   !! force_synchronisation cuts the steps in mid-step (docs/decisions/stop-on-signal.md).
+   !! The test hook (signals.f90) skips the first rule.
+   logical function stop_here(tick, total, wall_start, all_closed)
       integer(i8), intent(in) :: tick, total
       real(dp), intent(in) :: wall_start
+      logical, intent(in) :: all_closed
+      real(dp), save :: noticed = -1.0_dp   !< wall time the request was first seen
       stop_here = .false.
       if (signal_received() == 0) return
-      stop_here = wall_now() - wall_start > stop_wait_s*real(tick, dp)/real(total - tick, dp)
+      if (noticed < 0.0_dp) noticed = wall_now()
+      if (.not. stop_hook_fired() .and. &
+          wall_now() - wall_start <= stop_wait_s*real(tick, dp)/real(total - tick, dp)) return
+      stop_here = all_closed .or. wall_now() - noticed > stop_grace_s
    end function stop_here
 
    !> the substep's step events into the run's counters
@@ -298,7 +343,8 @@ contains
    !! on the parabola of their step, as the forces saw it, the velocity and u of the
    !! prediction, the density from the continuity equation), first-order for that one
    !! step; the particles that just closed keep their state. Afterwards every particle is
-   !! at the same time, and a checkpoint there is a complete state. (A mid-step particle
+   !! at the same time; start_state and keep_step_lengths (in sph_advance_interval) then
+   !! make it a state a restart can start from. (A mid-step particle
    !! sits on the chord of its step, off the parabola by tau (S - tau) a / 2; with the
    !! hole's pull in a that is up to S^2 |a| / 8, about 1e-2 R* for the envelope's steps
    !! at r ~ 100 M; docs/decisions/stop-on-signal.md, session 8.)
@@ -308,15 +354,38 @@ contains
       integer(i8), intent(in) :: tick
       real(dp), intent(in) :: tick_dt
       integer :: k
+      real(dp) :: no_force(0:3), acc(3), lorentz
+      no_force = 0.0_dp
       call shift_to_predicted(cfg, parts, tick, tick_dt, 1.0_dp)
-      !$omp parallel do schedule(static)
+      !$omp parallel do schedule(static) private(acc, lorentz)
       do k = 1, parts%n
          if (parts%remove(k) .or. parts%active(k)) cycle
          parts%vel(:, k) = parts%vpred(:, k)
          parts%density_sph(k) = parts%density_pred(k)
+         if (cfg%relativistic) then
+            ! the closing kick's u (Gamma_old/Gamma_new)^(gamma - 1) for the part of the
+            ! step done (start_state then takes Gamma at this state)
+            call cfg%st%acceleration(parts%pos(:, k), parts%vel(:, k), no_force, acc, lorentz)
+            parts%u(k) = parts%u(k)*exp(-(cfg%gamma - 1.0_dp)*log(lorentz/parts%lorentz(k)))
+         end if
       end do
       !$omp end parallel do
    end subroutine force_synchronisation
+
+   !> the levels, for an interval of length rest, of the steps each particle takes now
+   !! (tick_dt: this interval's tick): the longest steps of the new grid that are no
+   !! longer than the present ones
+   subroutine keep_step_lengths(cfg, parts, rest, tick_dt)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      real(dp), intent(in) :: rest, tick_dt
+      integer :: k
+      real(dp) :: step
+      do k = 1, parts%n
+         step = real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt
+         parts%level(k) = min(level_for_dt(rest, step, cfg%timestep%max_level), cfg%timestep%max_level)
+      end do
+   end subroutine keep_step_lengths
 
    !> add (sign = 1) or remove (sign = -1) the chord-to-parabola offset of the particles in
    !! mid-step, -tau (S - tau) acc / 2 (tau: time into the step of length S)

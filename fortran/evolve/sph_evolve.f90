@@ -69,7 +69,7 @@ module sph_evolve
    real(dp), parameter :: light_cone_lorentz = 1.5_dp
    !> on a stop request (SIGTERM, SIGINT) the interval is finished when the rest of it is
    !! expected to take at most this many wall seconds (the restart is then bit for bit);
-   !! otherwise the particles are synchronised at once (force_synchronisation)
+   !! otherwise the run stops at the next common step boundary (stop_here)
    real(dp), parameter :: stop_wait_s = 5.0_dp
    !> ... and it stops at the first substep where every particle closes its step, or
    !! after this many wall seconds wherever it is (a queue's grace after SIGTERM is

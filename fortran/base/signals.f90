@@ -3,9 +3,9 @@
 !! so a queue's time limit or a Ctrl-C never loses more than one output interval.
 !! SIGXFSZ is ignored: a write past a file-size limit fails like a full disk.
 !! Test hook: with the environment variable TDEK_STOP_AFTER_SUBSTEPS = n (n > 0) an SPH
-!! run stops as if SIGTERM arrived in its n-th substep, and synchronises there whatever
-!! the rest of the interval would take (stop_hook_fired), so that the forced
-!! synchronisation can be placed on a chosen substep (benchmarks/signal_restart_tde.py,
+!! run stops as if SIGTERM arrived in its n-th substep and the rest of the interval were
+!! long (stop_hook_fired: sph_evolve.f90 stop_here does not finish the interval), so that
+!! a stop can be placed on a chosen substep (benchmarks/signal_restart_tde.py,
 !! tests/test_data_safety.py).
 module signals
    use, intrinsic :: iso_c_binding, only: c_int, c_funptr, c_funloc

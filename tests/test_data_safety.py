@@ -473,3 +473,86 @@ def test_the_stop_hook_refuses_garbage(tmp_path):
         result = subprocess.run([str(engine_path()), str(nml)], capture_output=True, text=True, env=env)
         assert result.returncode == 2 and "TDEK_STOP_AFTER_SUBSTEPS must be a positive integer" in result.stderr, \
             (value, result.returncode, result.stderr)
+
+
+def test_an_interval_of_another_length_keeps_the_step_lengths(tmp_path):
+    """Levels halve the synchronisation interval they were set in. A run that ends with a
+    short interval (t_end just after an output) and is then restarted with a later t_end
+    goes on in a longer interval; up to 0.6.2 the levels were carried as they were, so
+    every particle's first step there was longer by the ratio of the two intervals (9x
+    here; 7.7x at pericentre in the stop of docs/decisions/stop-on-signal.md, session 10,
+    which stripped an intact star). Since 0.6.3 each step keeps its length (rounded down
+    to the new grid), recorded in the checkpoint as LevelInterval. Checked against the
+    same run made in one go: the extended run conserves the energy as well (the measure of
+    test_hole_substeps.py) and makes as many particle updates."""
+    from pytdek import snapshot, star
+    from test_hole_substeps import energy_error
+    ic = star.polytrope_particles(500, gamma=5.0 / 3.0, seed=11)
+    snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
+
+    def groups(out, t_end):
+        return {"run": {"scene": "tde", "output_dir": str(tmp_path / out), "t_end": t_end, "t_unit": "hr",
+                        "dt_output": 0.5},
+                "blackhole": {"mass_msun": 1e6, "spin": 0.0, "coords": "newtonian"},
+                "star": {"ic_file": str(tmp_path / "placed.h5"), "n_particles": 500},
+                "orbit": {"beta": 1.0, "r0_rt": 4.0}}
+
+    def counters(out):
+        name = (tmp_path / out / "checkpoint_latest").read_text().strip()
+        with h5py.File(tmp_path / out / name) as f:
+            return f["Header"].attrs["Time"], f["Checkpoint"].attrs["Counters"]
+
+    whole = run_engine_nml(tmp_path, namelist(**groups("whole", -1.0)), name="whole.nml")
+    assert whole.returncode == 0, whole.stderr
+    short = run_engine_nml(tmp_path, namelist(**groups("short", -1.45)), name="short.nml")
+    assert short.returncode == 0, short.stderr
+    (tmp_path / "longer.nml").write_text(namelist(**groups("short", -1.0)))
+    longer = subprocess.run([str(engine_path()), str(tmp_path / "longer.nml"), "--set", "run.restart=.true."],
+                            capture_output=True, text=True)
+    assert longer.returncode == 0, longer.stderr
+    t_whole, (_, updates_whole) = counters("whole")
+    t_longer, (_, updates_longer) = counters("short")
+    assert t_whole == pytest.approx(t_longer, rel=1e-12)
+    snaps_whole = sorted((tmp_path / "whole").glob("snap_[0-9]*.h5"))
+    snaps_longer = sorted((tmp_path / "short").glob("snap_[0-9]*.h5"))
+    error_whole, error_longer = energy_error(snaps_whole), energy_error(snaps_longer)
+    print("updates", updates_whole, updates_longer, "energy error", error_whole, error_longer)
+    # the short interval costs a few more steps (it must end on time), never fewer
+    assert 1.0 <= updates_longer / updates_whole < 1.2, (updates_longer, updates_whole)
+    assert error_longer < 1.5 * error_whole + 1e-4, (error_longer, error_whole)
+
+
+def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
+    """LevelInterval (0.6.3) is checked like every checkpoint value: a NaN or negative one
+    makes the checkpoint unreadable, and the restart refuses it. A checkpoint written before
+    0.6.3 has none: it restarts, keeping its levels as they are for the first interval."""
+    from pytdek import snapshot, star
+    ic = star.polytrope_particles(200, gamma=5.0 / 3.0, seed=5)
+    snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
+    groups = {"run": {"scene": "tde", "output_dir": str(tmp_path / "out"), "t_end": -1.5, "t_unit": "hr",
+                      "dt_output": 0.5},
+              "blackhole": {"mass_msun": 1e6, "spin": 0.0, "coords": "newtonian"},
+              "star": {"ic_file": str(tmp_path / "placed.h5"), "n_particles": 200},
+              "orbit": {"beta": 1.0, "r0_rt": 4.0}}
+    first = run_engine_nml(tmp_path, namelist(**groups), name="first.nml")
+    assert first.returncode == 0, first.stderr
+    out = tmp_path / "out"
+    newest = out / (out / "checkpoint_latest").read_text().strip()
+    pristine = newest.read_bytes()
+    with h5py.File(newest) as f:
+        interval = f["Checkpoint"].attrs["LevelInterval"]
+    # the last interval, from the output at -2 hr to t_end at -1.5 hr (code units: M)
+    assert interval == pytest.approx(0.5 * 3600.0 / 4.925e0, rel=1e-3), interval
+    restart = [str(engine_path()), str(tmp_path / "first.nml"), "--set", "run.restart=.true.",
+               "--set", "run.t_end=-1.0"]
+    for bad in (float("nan"), -1.0):
+        newest.write_bytes(pristine)
+        with h5py.File(newest, "r+") as f:
+            f["Checkpoint"].attrs["LevelInterval"] = bad
+        result = subprocess.run(restart, capture_output=True, text=True)
+        assert result.returncode != 0 and "unreadable" in result.stdout + result.stderr, (bad, result.stderr)
+    newest.write_bytes(pristine)
+    with h5py.File(newest, "r+") as f:
+        del f["Checkpoint"].attrs["LevelInterval"]
+    result = subprocess.run(restart, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

@@ -35,7 +35,10 @@ module particles
       real(dp), allocatable :: pot(:)           !< self-gravity potential per unit mass
       real(dp), allocatable :: lorentz(:)       !< Gamma = dt/dtau
       integer(i8), allocatable :: id(:)         !< stable particle ID
-      integer, allocatable :: level(:)          !< block timestep level: dt = dt_sync / 2**level
+      integer, allocatable :: level(:)          !< block timestep level: dt = level_interval / 2**level
+      !> the synchronisation interval the levels halve (0: not known, e.g. an old checkpoint);
+      !! an interval of another length first converts the levels (sph_evolve.f90)
+      real(dp) :: level_interval = 0.0_dp
       logical, allocatable :: remove(:)         !< flagged for removal at the next sync point
       ! SPH scenes only (particles_allocate_sph)
       real(dp), allocatable :: vhalf(:, :)      !< (3, n) drift velocity of the step (see sph_evolve.f90)

@@ -128,6 +128,7 @@ contains
          parts%level(k) = min(level_for_dt(dt_sync, dt, cfg%timestep%max_level), cfg%timestep%max_level)
       end do
       !$omp end parallel do
+      parts%level_interval = dt_sync
    end subroutine sph_initialise
 
    !> Gamma, forces, the total acceleration (eq. 3.16 with the hole) and du/dt of every
@@ -189,6 +190,15 @@ contains
       tick_dt = dt_sync/real(total, dp)
       tick = 0
       first_substep = .true.
+      ! levels halve the interval they were set in: in one of another length (the rest of
+      ! an interval after a stop, an output interval after a shorter first one, the last
+      ! interval before t_end) every step keeps its length, rounded down to the new grid.
+      ! Carried as they were, the steps of the whole star would scale with the ratio of
+      ! the two intervals at once (7.7x at pericentre after a stop: the spurious stripping
+      ! of docs/decisions/stop-on-signal.md, session 10)
+      if (parts%level_interval > 0.0_dp .and. parts%level_interval /= dt_sync) &
+         call keep_step_lengths(cfg, parts, dt_sync, parts%level_interval/real(total, dp))
+      parts%level_interval = dt_sync
       if (cfg%timestep%global_timestep) parts%level(1:parts%n) = maxval(parts%level(1:parts%n))
       ! every particle opens a step at the synchronisation point
       call open_steps(cfg, parts, tick_dt, .true., timer)
@@ -300,9 +310,8 @@ contains
             ! particles that were in mid-step (a stop after stop_grace_s) carry their step
             ! start's forces and acceleration; a restart's opening kicks need them here
             if (.not. all_closed) call start_state(cfg, parts, t, timer, ierr, msg)
-            ! levels count halvings of the interval, and the restart's interval is the rest
-            ! of this one: each particle keeps (at most) the length of its step
-            if (ierr == 0) call keep_step_lengths(cfg, parts, real(total - tick, dp)*tick_dt, tick_dt)
+            ! the levels stay those of this interval (level_interval): the next one, the
+            ! rest of this, converts them at its start (as a restart from the checkpoint)
             exit
          end if
       end do
@@ -343,8 +352,8 @@ contains
    !! on the parabola of their step, as the forces saw it, the velocity and u of the
    !! prediction, the density from the continuity equation), first-order for that one
    !! step; the particles that just closed keep their state. Afterwards every particle is
-   !! at the same time; start_state and keep_step_lengths (in sph_advance_interval) then
-   !! make it a state a restart can start from. (A mid-step particle
+   !! at the same time; start_state (in sph_advance_interval) then makes it a state a
+   !! restart can start from, and the next interval converts the levels. (A mid-step particle
    !! sits on the chord of its step, off the parabola by tau (S - tau) a / 2; with the
    !! hole's pull in a that is up to S^2 |a| / 8, about 1e-2 R* for the envelope's steps
    !! at r ~ 100 M; docs/decisions/stop-on-signal.md, session 8.)
@@ -372,18 +381,18 @@ contains
       !$omp end parallel do
    end subroutine force_synchronisation
 
-   !> the levels, for an interval of length rest, of the steps each particle takes now
-   !! (tick_dt: this interval's tick): the longest steps of the new grid that are no
-   !! longer than the present ones
-   subroutine keep_step_lengths(cfg, parts, rest, tick_dt)
+   !> the levels, for an interval of length interval, of the steps each particle takes
+   !! now (old_tick: the tick of the interval the levels were set in): the longest steps
+   !! of the new grid that are no longer than the present ones
+   subroutine keep_step_lengths(cfg, parts, interval, old_tick)
       type(sph_config_t), intent(in) :: cfg
       type(particles_t), intent(inout) :: parts
-      real(dp), intent(in) :: rest, tick_dt
+      real(dp), intent(in) :: interval, old_tick
       integer :: k
       real(dp) :: step
       do k = 1, parts%n
-         step = real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt
-         parts%level(k) = min(level_for_dt(rest, step, cfg%timestep%max_level), cfg%timestep%max_level)
+         step = real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*old_tick
+         parts%level(k) = min(level_for_dt(interval, step, cfg%timestep%max_level), cfg%timestep%max_level)
       end do
    end subroutine keep_step_lengths
 

@@ -36,6 +36,8 @@ module checkpoint
    character(len=*), parameter :: prefix = 'checkpoint_', suffix = '.h5'
    !> the dataset of run_state_t%scene_memory in the group 'Checkpoint'
    character(len=*), parameter :: scene_memory_name = 'SceneMemory'
+   !> the attribute of particles_t%level_interval, the interval the levels halve
+   character(len=*), parameter :: level_interval_name = 'LevelInterval'
 
    public :: checkpoint_write, checkpoint_read
 
@@ -74,6 +76,7 @@ contains
          call h5_attr_write(group, 'Time', state%time, status); ierr = max(ierr, abs(status))
          call h5_attr_write(group, 'NextOutput', state%next_output, status); ierr = max(ierr, abs(status))
          call h5_attr_write(group, 'SyncIndex', state%sync_index, status); ierr = max(ierr, abs(status))
+         call h5_attr_write(group, level_interval_name, parts%level_interval, status); ierr = max(ierr, abs(status))
          call h5_attr_write(group, 'Counters', [state%steps, state%particle_updates], status)
          ierr = max(ierr, abs(status))
          call h5_attr_write_string(group, 'Options', options_text, status); ierr = max(ierr, abs(status))
@@ -218,6 +221,13 @@ contains
       call h5_attr_read(group, 'NextOutput', state%next_output, status); ierr = max(ierr, abs(status))
       call h5_attr_read(group, 'SyncIndex', state%sync_index, status); ierr = max(ierr, abs(status))
       call h5_attr_read(group, 'Counters', counters, status); ierr = max(ierr, abs(status))
+      ! checkpoints before engine 0.6.3 lack it: the first interval keeps the levels as they are
+      parts%level_interval = 0.0_dp
+      if (h5_attr_exists(group, level_interval_name)) then
+         call h5_attr_read(group, level_interval_name, parts%level_interval, status); ierr = max(ierr, abs(status))
+         if (status == 0 .and. .not. (parts%level_interval >= 0.0_dp .and. parts%level_interval <= huge(1.0_dp))) &
+            ierr = max(ierr, 1)
+      end if
       call h5_attr_read_string(group, 'Options', text, status); ierr = max(ierr, abs(status))
       options_text = trim(text)
       state%steps = counters(1)

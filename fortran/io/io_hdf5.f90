@@ -10,7 +10,7 @@ module io_hdf5
    public :: hid_t, hsize_t
    public :: h5_start, h5_create, h5_open_read, h5_open_rw, h5_close, h5_group_create, h5_group_open, h5_group_close
    public :: h5_attr_write, h5_attr_write_string, h5_attr_read, h5_attr_read_string
-   public :: h5_dset_write, h5_dset_read, h5_dset_exists, h5_dset_rows, h5_link_exists, h5_dset_shape
+   public :: h5_dset_write, h5_dset_read, h5_dset_exists, h5_dset_rows, h5_link_exists, h5_dset_shape, h5_attr_exists
 
    interface h5_attr_write
       module procedure attr_write_real, attr_write_real_array, attr_write_int, attr_write_int_array, &
@@ -107,6 +107,15 @@ contains
       character(len=*), intent(in) :: name
       h5_dset_exists = h5_link_exists(loc, name)
    end function h5_dset_exists
+
+   !> whether loc has the attribute name (a failed query counts as absent)
+   logical function h5_attr_exists(loc, name)
+      integer(hid_t), intent(in) :: loc
+      character(len=*), intent(in) :: name
+      integer :: ierr
+      call h5aexists_f(loc, name, h5_attr_exists, ierr)
+      if (ierr /= 0) h5_attr_exists = .false.
+   end function h5_attr_exists
 
    ! ---------------------------------------------------------------- attributes
 

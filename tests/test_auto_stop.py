@@ -151,11 +151,12 @@ def test_tight_tolerance_runs_to_t_end(tight_runs):
 def early_stop(tight_runs, placed_star, tmp_path_factory):
     """A tolerance between two of the tight run's changes, chosen so that the run stops early."""
     _, _, measures = tight_runs["KS"]
-    c = changes(measures)
-    order = np.sort(c)
-    tol = float(np.sqrt(order[len(order) // 2] * order[len(order) // 2 + 1]))
+    # between two distinct changes: the histogram's are multiples of the particle mass, and
+    # a tolerance between two equal ones would hang on the last bit of the sums
+    order = np.unique(np.round(changes(measures), 12))
+    tol = float(np.sqrt(order[len(order) // 2 - 1] * order[len(order) // 2]))
     k = predicted_stop(measures, tol)
-    assert k is not None and k < len(measures) - 1, (c, tol)
+    assert k is not None and k < len(measures) - 1, (order, tol)
     d = tmp_path_factory.mktemp("early")
     result = run(d, "early", groups_for(d / "out", placed_star, "KS", tol))
     return tol, k, d / "out", result.stdout

@@ -389,13 +389,16 @@ def test_check_prints_the_memory_estimate_and_refuses_what_cannot_fit(tmp_path):
 
 
 def test_sigterm_stops_an_sph_run_within_seconds_even_far_from_an_output(tmp_path):
-    """a relaxation whose only output is its end: SIGTERM forces a synchronisation at the
-    substep it arrives in, the run checkpoints there and stops; the restart completes"""
+    """a relaxation whose only output is its end, about 15 s away on 2 idle cores (so more
+    than the 5 s within which the interval would be finished): on SIGTERM the run stops at
+    the next substep at which every particle closes its step, checkpoints there and stops;
+    the restart completes. (With t_end = 12 hr an idle machine finished the whole run in
+    5.4 s, and the stop rightly waited for the output.)"""
     from pytdek import snapshot, star
     ic = star.polytrope_particles(1000, gamma=5.0 / 3.0, mass=1.0, radius=1.0)
     snapshot.write_snapshot(tmp_path / "star.h5", {"Scene": "placed", "Gamma": 5.0 / 3.0}, star.snapshot_fields(ic))
-    text = namelist(run={"scene": "relax", "output_dir": str(tmp_path / "out"), "t_end": 12.0, "t_unit": "hr",
-                         "dt_output": 12.0, "dt_checkpoint": 12.0},
+    text = namelist(run={"scene": "relax", "output_dir": str(tmp_path / "out"), "t_end": 36.0, "t_unit": "hr",
+                         "dt_output": 36.0, "dt_checkpoint": 36.0},
                     star={"ic_file": str(tmp_path / "star.h5"), "n_particles": 1000},
                     relax={"method": "damped", "damping": 0.0, "ekin_stop": 0.0})
     (tmp_path / "run.nml").write_text(text)

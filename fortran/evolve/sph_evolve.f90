@@ -190,15 +190,7 @@ contains
       tick_dt = dt_sync/real(total, dp)
       tick = 0
       first_substep = .true.
-      ! levels halve the interval they were set in: in one of another length (the rest of
-      ! an interval after a stop, an output interval after a shorter first one, the last
-      ! interval before t_end) every step keeps its length, rounded down to the new grid.
-      ! Carried as they were, the steps of the whole star would scale with the ratio of
-      ! the two intervals at once (7.7x at pericentre after a stop: the spurious stripping
-      ! of docs/decisions/stop-on-signal.md, session 10)
-      if (parts%level_interval > 0.0_dp .and. parts%level_interval /= dt_sync) &
-         call keep_step_lengths(cfg, parts, dt_sync, parts%level_interval/real(total, dp))
-      parts%level_interval = dt_sync
+      call levels_for_interval(cfg, parts, dt_sync)
       if (cfg%timestep%global_timestep) parts%level(1:parts%n) = maxval(parts%level(1:parts%n))
       ! every particle opens a step at the synchronisation point
       call open_steps(cfg, parts, tick_dt, .true., timer)
@@ -380,6 +372,23 @@ contains
       end do
       !$omp end parallel do
    end subroutine force_synchronisation
+
+   !> the levels for an interval of length dt_sync. Levels halve the interval they were
+   !! set in (parts%level_interval): in one of another length (the rest of an interval
+   !! after a stop, an output interval after a shorter first one, the interval after a
+   !! short last one before t_end) every step keeps its length, rounded down to the new
+   !! grid. Carried as they were, the steps of the whole star would scale at once with
+   !! the ratio of the two intervals (7.7x at pericentre after a stop: the spurious
+   !! stripping of docs/decisions/levels-across-intervals.md). Lengths equal to a few
+   !! ulps keep their levels (level_for_dt's tolerance), bit for bit.
+   subroutine levels_for_interval(cfg, parts, dt_sync)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(inout) :: parts
+      real(dp), intent(in) :: dt_sync
+      if (parts%level_interval > 0.0_dp .and. parts%level_interval /= dt_sync) &
+         call keep_step_lengths(cfg, parts, dt_sync, parts%level_interval/real(ticks_per_sync(cfg%timestep%max_level), dp))
+      parts%level_interval = dt_sync
+   end subroutine levels_for_interval
 
    !> the levels, for an interval of length interval, of the steps each particle takes
    !! now (old_tick: the tick of the interval the levels were set in): the longest steps

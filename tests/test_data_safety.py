@@ -425,8 +425,9 @@ def test_a_stop_in_mid_interval_checkpoints_a_state_a_restart_can_start_from(tmp
     TDEK_STOP_AFTER_SUBSTEPS, where the particles are on three levels). Up to 0.6.1 the
     engine synchronised there, cutting the steps of the particles in mid-step: they kept
     their step start's acceleration (8e-3 of the hole's pull here), and their velocities
-    were off by about the hole's jerk times tau^2 / 2; near pericentre that stripped an
-    intact beta = 0.5 star (docs/decisions/stop-on-signal.md, session 9). Now the run goes
+    were off by about the hole's jerk times tau^2 / 2 (docs/decisions/stop-on-signal.md,
+    session 9; the stripping of an intact beta = 0.5 star seen then had another cause, the
+    levels carried into a longer interval: the test after this one). Now the run goes
     on to the first substep at which every particle closes its step. Checked: the
     checkpoint's acceleration is that of its own state (Newtonian hole: exactly the SPH
     force + self-gravity - x/r^3), and the restarted run conserves the energy as well as

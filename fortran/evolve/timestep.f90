@@ -3,6 +3,9 @@
 !! 2**max_level ticks; a particle on level l takes steps of 2**(max_level - l) ticks,
 !! i.e. dt = dt_sync / 2**l. Integer ticks make synchronisation exact (as SWIFT's
 !! timeline): outputs, checkpoints and t_end always fall on a common step boundary.
+!! Intervals differ in length (the first, the last, the rest after a stop), so a level
+!! means a step length only with its interval: the SPH scenes convert the levels at an
+!! interval of another length (sph_evolve.f90 levels_for_interval).
 !! Steps are aligned: a step of s ticks starts on a multiple of s (a step shortens at its
 !! end, lengthens only on a boundary of the longer step: coarsest_allowed_level), so the
 !! tick at which a particle's step began follows from its level and the clock

@@ -560,3 +560,25 @@ def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
         del f["Checkpoint"].attrs["LevelInterval"]
     result = subprocess.run(restart, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.slow
+def test_a_stop_before_pericentre_and_a_restart_strip_nothing(tmp_path):
+    """The probe of docs/decisions/levels-across-intervals.md at full size (about 2 min on
+    2 cores): beta = 0.5, a* = -0.99, N = 5000, stopped in substep 400 (t = 1898 M,
+    pericentre at 2429 M) and restarted. Engines up to 0.6.2 stripped 0.46 % of the star
+    beyond 1.5 R* (r_99 0.707 R* at 0.25 d against 0.514 uninterrupted); 0.6.3 gives 0.515
+    against 0.516, nothing stripped."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import signal_restart_tde as probe
+    star = probe.cached_relaxed_star(probe.N)
+    engine = str(engine_path())
+    probe.run(engine, tmp_path / "whole", star)
+    r99_whole, beyond_whole = probe.tail(sorted((tmp_path / "whole").glob("snap_*.h5"))[-1])
+    text = probe.run(engine, tmp_path / "stopped", star, stop_substep=400)
+    assert "stopped by signal" in text, text[-2000:]
+    probe.run(engine, tmp_path / "stopped", star, "--set", "run.restart=.true.")
+    r99, beyond = probe.tail(sorted((tmp_path / "stopped").glob("snap_*.h5"))[-1])
+    assert beyond_whole == 0.0 and beyond == 0.0, (beyond_whole, beyond)
+    assert abs(r99 - r99_whole) < 0.03 * r99_whole, (r99, r99_whole)

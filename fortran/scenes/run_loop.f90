@@ -162,7 +162,10 @@ contains
          return
       end if
       timer%wall_start = wall_now()
-      call begin_run(p, parts, scene, min(dt_row, t_end), core_ids, record, state, timer, evo_unit, ierr, msg)
+      ! a fresh run's levels are set for its first interval, from t = 0 to the first row (an
+      ! output for tde: pericentre in the paper's runs) or t_end
+      call begin_run(p, parts, scene, min(row_time(floor(-scene%t_offset/dt_row + index_slack) + 1), t_end), &
+                     core_ids, record, state, timer, evo_unit, ierr, msg)
       if (ierr /= 0) return
       if (p%run%restart .and. .not. (t_end > state%time*(1.0_dp + end_slack))) then
          ierr = 2

@@ -20,8 +20,8 @@ test hook TDEK_STOP_AFTER_SUBSTEPS, fortran/base/signals.f90), the same in every
 on every machine: substep 400 is t = 1893 M, in the last few hundred M before pericentre
 (t = 2429 M) where engines up to 0.6.2 failed: they carried the levels of the stopped
 interval unchanged into the 7.7x longer one after pericentre
-(docs/decisions/levels-across-intervals.md). With 0.6.3: r_99 0.516 uninterrupted, 0.511
-and 0.515 after stops in substeps 390 and 400, nothing beyond 1.5 R*.
+(docs/decisions/levels-across-intervals.md). With 0.6.3: r_99 0.513 uninterrupted, 0.515
+after stops in substeps 390 and 400, nothing beyond 1.5 R*.
 """
 from __future__ import annotations
 

@@ -568,7 +568,7 @@ def test_a_stop_before_pericentre_and_a_restart_strip_nothing(tmp_path):
     2 cores): beta = 0.5, a* = -0.99, N = 5000, stopped in substep 400 (t = 1898 M,
     pericentre at 2429 M) and restarted. Engines up to 0.6.2 stripped 0.46 % of the star
     beyond 1.5 R* (r_99 0.707 R* at 0.25 d against 0.514 uninterrupted); 0.6.3 gives 0.515
-    against 0.516, nothing stripped."""
+    against 0.513, nothing stripped."""
     import sys
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
     import signal_restart_tde as probe

@@ -514,6 +514,7 @@ def test_an_interval_of_another_length_keeps_the_step_lengths(tmp_path):
     longer = subprocess.run([str(engine_path()), str(tmp_path / "longer.nml"), "--set", "run.restart=.true."],
                             capture_output=True, text=True)
     assert longer.returncode == 0, longer.stderr
+    assert "engine before 0.6.3" not in longer.stdout
     t_whole, (_, updates_whole) = counters("whole")
     t_longer, (_, updates_longer) = counters("short")
     assert t_whole == pytest.approx(t_longer, rel=1e-12)
@@ -560,6 +561,7 @@ def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
         del f["Checkpoint"].attrs["LevelInterval"]
     result = subprocess.run(restart, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+    assert "warning: the checkpoint (engine before 0.6.3)" in result.stdout, result.stdout
 
 
 @pytest.mark.slow

@@ -367,6 +367,12 @@ contains
          timer%steps = state%steps
          timer%particle_updates = state%particle_updates
          write (*, '("tdek: restarting from t = ",es12.5," (output ",i0,")")') state%time, state%next_output
+         ! SPH checkpoints of engines before 0.6.3 do not say which interval their levels halve
+         if (allocated(parts%vhalf) .and. .not. (parts%level_interval > 0.0_dp)) &
+            write (*, '(a)') 'tdek: warning: the checkpoint (engine before 0.6.3) does not record the interval '// &
+               'its timestep levels halve; they are kept as they are for the first interval. A run resumed '// &
+               'from a stop shortly before pericentre should be re-run from the start '// &
+               '(docs/decisions/levels-across-intervals.md)'
       else
          if (scene%has_bh) then
             do k = 1, parts%n

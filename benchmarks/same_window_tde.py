@@ -64,7 +64,7 @@ NO_OUTPUT_IN_WINDOW = 1.0e9   # M: the next output after the start is at pericen
 
 def run(engine: str, star_file: Path, out: Path, window: float, threads: int, t_end: float,
         numerics: str = "") -> dict:
-    nml = out.with_suffix(".nml")
+    nml = out.parent / (out.name + ".nml")   # not with_suffix: a label such as 0.6.3 holds dots
     # outputs fall at pericentre + k dt_output: with dt_output = window one fell inside the window
     # (at -2160 M for beta = 1), a synchronisation of every particle that split the window into
     # 31.9 + 28.1 M and put the steps on those grids. With no output inside, the window's end is

@@ -158,7 +158,7 @@ def measure(out: Path) -> dict:
 def one_run(engine: str, label: str, n: int, star_file: Path, beta: float, coords: str, setting: str,
             workdir: Path) -> dict:
     out = workdir / f"{label}_n{n}_b{beta:g}_{coords}_{setting}".replace("=", "-").replace(",", "_")
-    nml = out.with_suffix(".nml")
+    nml = out.parent / (out.name + ".nml")   # not with_suffix: a label such as 0.6.3 holds dots
     nml.write_text(namelist(out, star_file, beta, coords, SETTINGS[setting]))
     env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
     t0 = time.perf_counter()

@@ -555,7 +555,7 @@ def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
         with h5py.File(newest, "r+") as f:
             f["Checkpoint"].attrs["LevelInterval"] = bad
         result = subprocess.run(restart, capture_output=True, text=True)
-        assert result.returncode != 0 and "unreadable" in result.stdout + result.stderr, (bad, result.stderr)
+        assert result.returncode == 2 and "unreadable" in result.stdout + result.stderr, (bad, result.stderr)
     newest.write_bytes(pristine)
     with h5py.File(newest, "r+") as f:
         del f["Checkpoint"].attrs["LevelInterval"]

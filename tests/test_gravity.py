@@ -108,3 +108,38 @@ def test_softening_gradient_term_makes_gravity_conservative():
     work_plain = np.sum(m * np.einsum("ak,ak->a", vel, acc))
     assert abs(dedt + work) < 1e-7 * abs(dedt)
     assert abs(dedt + work_plain) > 1e-2 * abs(dedt)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.5])
+def test_engine_softening_in_the_hydro_loop_equals_the_softened_sum(theta):
+    """The engine's tree sums the near pairs as point masses and its hydro pair loop adds
+    the softening (gravity.f90 near_newtonian, kernel.f90 soft_pair_correction). Its
+    acc_grav and pot (sph_step_eval) against the softened sums (direct summation at
+    theta = 0, the softened tree walk at 0.5) plus hydro's softening-gradient term, per
+    particle to round-off, with pairs at 1e-2 to 1e-6 of the spacing and a coincident one."""
+    from pytdek import _tdek
+
+    rng = np.random.default_rng(3)
+    n = 3000
+    pos = rng.normal(size=(n, 3))
+    for j, eps in enumerate([1e-2, 1e-3, 1e-4, 1e-6, 0.0]):
+        pos[10 + j] = pos[100 + j] + eps * rng.normal(size=3)
+    vel = rng.normal(size=(n, 3)) * 0.2
+    m = np.full(n, 1.0 / n)
+    u = rng.uniform(0.1, 0.3, n)
+    alpha = np.full(n, 0.5)
+    gamma = 5.0 / 3.0
+    ps, vs, ms, us, als = (np.array(a.T if a.ndim == 2 else a, order="F")
+                           for a in (pos, vel, m, u, alpha))
+    hs = np.zeros(n)
+    _, _, _, ag, pot, *_, order, _, _, ierr = _tdek.bind_sph.sph_step_eval(ps, vs, ms, us, als, gamma, theta, hs)
+    assert ierr == 0
+    k = order - 1
+    d = sph.density_full(pos, m, vel=vel, tol=sph.TOL)
+    hy = sph.hydro_forces(pos, vel, m, d["h"], d["rho"], u, d["omega"], alpha,
+                          sph.balsara(d["h"], u, d["divv"], d["curlv"]), zeta=d["zeta"], gamma=gamma)
+    g, p = gravity.direct_gravity(pos, m, d["h"]) if theta == 0 else gravity.tree_gravity(pos, m, d["h"], theta)
+    ref = (g + hy["acc_gravity_gradh"])[k]
+    rel = np.linalg.norm(ag.T - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    assert rel.max() < 1e-13
+    np.testing.assert_allclose(pot, p[k], rtol=1e-13)

@@ -859,21 +859,14 @@ contains
       call timer_start(timer, part_gravity)
       if (cfg%gravity%self_gravity) then
          parts%dpot_dt(1:n) = merge(parts%pot(1:n), parts%dpot_dt(1:n), parts%active(1:n))   ! old Phi
+         ! near pairs as point masses: hydro_forces below completes their softening
+         ! (gravity.f90, docs/decisions/gravity-softening-in-hydro.md)
          call gravity_tree(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%active(1:n), &
-                           cfg%gravity%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr)
+                           cfg%gravity%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr, &
+                           near_newtonian=.true.)
          if (ierr /= 0) then
             msg = 'gravity: invalid input'
             return
-         end if
-         if (tick_dt == 0.0_dp) then
-            where (parts%active(1:n)) parts%dpot_dt(1:n) = 0.0_dp
-         else
-            !$omp parallel do schedule(static)
-            do k = 1, n
-               if (parts%active(k)) parts%dpot_dt(k) = (parts%pot(k) - parts%dpot_dt(k)) &
-                                                       /(real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt)
-            end do
-            !$omp end parallel do
          end if
       else
          parts%acc_grav(:, 1:n) = 0.0_dp
@@ -898,15 +891,15 @@ contains
       end do
       !$omp end parallel do
       if (cfg%gravity%self_gravity) then
-         ! with the softening-gradient term of self-gravity added to acc_grav; the SPH sums use
-         ! D, so the pressure takes u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the
-         ! sound speed u
+         ! with the softening of the near pairs and the softening-gradient term of
+         ! self-gravity added to acc_grav and pot; the SPH sums use D, so the pressure takes
+         ! u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the sound speed u
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
                            parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
                            parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
                            parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
                            zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n), &
-                           lorentz=parts%lorentz(1:n))
+                           lorentz=parts%lorentz(1:n), pot_gravity=parts%pot(1:n))
       else
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
                            parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
@@ -918,6 +911,20 @@ contains
       if (ierr /= 0) then
          msg = 'hydro forces: invalid input'
          return
+      end if
+
+      if (cfg%gravity%self_gravity) then
+         ! d Phi/dt from the complete potential (dpot_dt holds the old Phi of active particles)
+         if (tick_dt == 0.0_dp) then
+            where (parts%active(1:n)) parts%dpot_dt(1:n) = 0.0_dp
+         else
+            !$omp parallel do schedule(static)
+            do k = 1, n
+               if (parts%active(k)) parts%dpot_dt(k) = (parts%pot(k) - parts%dpot_dt(k)) &
+                                                       /(real(step_ticks(parts%level(k), cfg%timestep%max_level), dp)*tick_dt)
+            end do
+            !$omp end parallel do
+         end if
       end if
    end subroutine evaluate_forces
 

@@ -22,11 +22,20 @@
 !!   phi = -M/r - (1/2) d.Q.d / r^5,   a = -M d/r^3 + Q.d/r^5 - (5/2)(d.Q.d) d/r^7.
 !! theta = 0 gives the direct sum. Only active particles are evaluated (block steps).
 !!
+!! Near pairs left Newtonian (optional near_newtonian; the engine's choice,
+!! docs/decisions/gravity-softening-in-hydro.md): the near leaves' particles are summed as
+!! point masses, -m_b/r^3 (r_a - r_b) and -m_b/r, with 1/r capped at newton_rinv_cap(h_a)
+!! and coincident pairs (r = 0) left to hydro, in a vectorised loop like the far particles'.
+!! Every pair with r < kernel_radius max(h_a, h_b) is such a near pair (by (1) and the near
+!! leaves' test), and the hydro pair loop, which visits exactly those pairs, adds
+!! kernel.f90 soft_pair_correction (softened minus capped Newtonian) to them: the sum is
+!! the softened interaction above, to round-off. Without it the tree sums are complete.
+!!
 !! References: Barnes & Hut (1986, Nature 324, 446); Barnes (1990, JCP 87, 161);
 !! Hernquist (1987, ApJS 64, 715) quadrupole; Price & Monaghan (2007, MNRAS 374, 1347).
 module gravity
    use kinds, only: dp
-   use kernel, only: kernel_radius, soft_pair_force_phi
+   use kernel, only: kernel_radius, soft_pair_force_phi, newton_rinv_cap
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_size, tree_leaf_count, tree_leaf_info
    implicit none
    private
@@ -68,7 +77,9 @@ contains
    !> Tree accelerations acc(3,n) and potentials pot(n) of the active particles; the
    !! others are left untouched. All arrays in tree order; the tree's nodes must describe
    !! the current positions, masses and h (tree_build / tree_refresh / density_solve).
-   subroutine gravity_tree(t, n, pos, mass, h, active, theta, acc, pot, ierr)
+   !! near_newtonian (default .false.): see the module header; the caller then completes
+   !! the softened pairs (hydro.f90 with pot_gravity).
+   subroutine gravity_tree(t, n, pos, mass, h, active, theta, acc, pot, ierr, near_newtonian)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
@@ -76,9 +87,13 @@ contains
       real(dp), intent(in) :: theta
       real(dp), intent(inout) :: acc(3, n), pot(n)
       integer, intent(out) :: ierr
+      logical, intent(in), optional :: near_newtonian
       type(interaction_lists_t) :: lists
       integer :: il
+      logical :: newtonian
       ierr = 0
+      newtonian = .false.
+      if (present(near_newtonian)) newtonian = near_newtonian
       if (n /= tree_size(t) .or. .not. (theta >= 0.0_dp)) then
          ierr = gravity_err_input
          return
@@ -87,7 +102,7 @@ contains
       allocate (lists%far(initial_capacity, 4))
       !$omp do schedule(dynamic, 2)
       do il = 1, tree_leaf_count(t)
-         call group_gravity(t, il, n, pos, mass, h, active, theta, acc, pot, lists)
+         call group_gravity(t, il, n, pos, mass, h, active, theta, newtonian, acc, pot, lists)
       end do
       !$omp end do
       deallocate (lists%far)
@@ -113,12 +128,13 @@ contains
    !> One walk for the group leaf il (tree.f90 tree_walk), then the sums for its active
    !! particles: accepted nodes (quadrupole), far particles (opened leaves beyond softening
    !! range of the whole group: plain Newtonian) and near leaves (softening tested per pair).
-   subroutine group_gravity(t, il, n, pos, mass, h, active, theta, acc, pot, lists)
+   subroutine group_gravity(t, il, n, pos, mass, h, active, theta, newtonian, acc, pot, lists)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
       logical, intent(in) :: active(n)
       real(dp), intent(in) :: theta
+      logical, intent(in) :: newtonian
       real(dp), intent(inout) :: acc(3, n), pot(n)
       type(interaction_lists_t), intent(inout) :: lists
       integer :: a, j, k, nf, first, last
@@ -141,21 +157,25 @@ contains
          end do
       end do
       do a = first, last
-         if (active(a)) call particle_sums(a, n, pos, mass, h, theta*theta, lists, nf, acc(:, a), pot(a))
+         if (active(a)) call particle_sums(a, n, pos, mass, h, theta*theta, newtonian, lists, nf, &
+                                           acc(:, a), pot(a))
       end do
    end subroutine group_gravity
 
    !> acceleration and potential of particle a from the interaction lists of its group
-   subroutine particle_sums(a, n, pos, mass, h, theta2, lists, nf, acc_a, pot_a)
+   !! (newtonian: the near pairs as point masses, module header)
+   subroutine particle_sums(a, n, pos, mass, h, theta2, newtonian, lists, nf, acc_a, pot_a)
       integer, intent(in) :: a, n, nf
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), theta2
+      logical, intent(in) :: newtonian
       type(interaction_lists_t), intent(in) :: lists
       real(dp), intent(out) :: acc_a(3), pot_a
       integer :: j, k, nn
       real(dp) :: g(3), rs, xa(3), ha, phi
-      real(dp) :: d(3), r2, rinv, r2inv, r3inv, qd(3), dqd, fr, ph, ax, ay, az, q5, r
+      real(dp) :: d(3), r2, rinv, r2inv, r3inv, qd(3), dqd, fr, ph, ax, ay, az, q5, r, rcap
       xa = pos(:, a)
       ha = h(a)
+      rcap = newton_rinv_cap(ha)
       ax = 0.0_dp
       ay = 0.0_dp
       az = 0.0_dp
@@ -231,6 +251,20 @@ contains
                   ax = ax - fr*d(1)
                   ay = ay - fr*d(2)
                   az = az - fr*d(3)
+                  phi = phi - ph
+               end do
+            else if (newtonian) then
+               ! point masses; hydro.f90 adds the softening (module header)
+               !$omp simd private(d, r2, rinv, ph) reduction(+:ax, ay, az, phi)
+               do k = near%first(j), near%last(j)
+                  d = xa - pos(:, k)
+                  r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
+                  rinv = min(sqrt(1.0_dp/max(r2, tiny(1.0_dp))), rcap)
+                  ph = mass(k)*rinv
+                  if (r2 <= 0.0_dp) ph = 0.0_dp
+                  ax = ax - ph*rinv*rinv*d(1)
+                  ay = ay - ph*rinv*rinv*d(2)
+                  az = az - ph*rinv*rinv*d(3)
                   phi = phi - ph
                end do
             else

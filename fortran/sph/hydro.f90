@@ -38,6 +38,11 @@
 !!   a_a = -(1/2) sum_b m_b [zeta_a/Omega_a F_ab(h_a) + zeta_b/Omega_b F_ab(h_b)] e_ab,
 !! added to acc_gravity_gradh (pass the tree-gravity acceleration to accumulate it there).
 !! It runs over the same pairs as the pressure term.
+!! With pot_gravity as well, the tree left the near pairs as point masses (gravity.f90
+!! near_newtonian) and the pair loop completes their softening: kernel.f90
+!! soft_pair_correction, added to acc_gravity_gradh and pot_gravity. These are exactly the
+!! pairs that are softened (r < 2 max(h_a, h_b)); coincident pairs (r = 0), which the tree
+!! leaves out, add their softened potential here (no force).
 !!
 !! Viscosity switches (&numerics viscosity_switch; docs/decisions/viscosity-switch.md):
 !!  'cullen_dehnen' (Cullen & Dehnen 2010, MNRAS 408, 669, in the form of Price et al.
@@ -56,7 +61,7 @@
 !!   f_a = |div v|/(|div v| + |curl v| + eps c_a/h_a).
 module hydro
    use kinds, only: dp
-   use kernel, only: kernel_radius, kernel_norm, kernel_f_df
+   use kernel, only: kernel_radius, kernel_norm, kernel_f_df, newton_rinv_cap, soft_pair_correction, soft_pair_force_phi
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, tree_leaf_info
    use eos, only: eos_sound_speed
    implicit none
@@ -97,9 +102,9 @@ contains
    !! h, vel, rho (the density of the SPH sums), u (specific internal energy), omega
    !! (grad-h factor), alpha (viscosity parameter), balsara (limiter factor in [0,1]; 1
    !! disables it). gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed
-   !! from u). acc_visc: see the module header.
+   !! from u). acc_visc, pot_gravity (needs zeta and acc_gravity_gradh): see the module header.
    subroutine hydro_forces(t, n, pos, mass, h, vel, rho, u, omega, alpha, balsara, active, gamma, &
-                           acc_sph, dudt, vsig, ierr, acc_visc, zeta, acc_gravity_gradh, lorentz)
+                           acc_sph, dudt, vsig, ierr, acc_visc, zeta, acc_gravity_gradh, lorentz, pot_gravity)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
@@ -111,13 +116,15 @@ contains
       real(dp), intent(in), optional :: zeta(n)
       real(dp), intent(inout), optional :: acc_gravity_gradh(3, n)
       real(dp), intent(in), optional :: lorentz(n)
+      real(dp), intent(inout), optional :: pot_gravity(n)
       real(dp), allocatable :: aux(:, :)
       type(tree_nodes_t) :: leaves
       integer, allocatable :: sub(:)
       integer :: k, il
       logical :: with_zeta, with_lorentz, split
       ierr = 0
-      if (n /= tree_size(t) .or. .not. (gamma > 1.0_dp)) then
+      if (n /= tree_size(t) .or. .not. (gamma > 1.0_dp) .or. &
+          (present(pot_gravity) .and. .not. (present(zeta) .and. present(acc_gravity_gradh)))) then
          ierr = hydro_err_input
          return
       end if
@@ -146,16 +153,16 @@ contains
          ! arrays not asked for are stood in for by acc_sph: hydro_leaf does not touch them
          if (with_zeta .and. split) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
-                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub)
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
          else if (with_zeta) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
-                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub)
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
          else if (split) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
-                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub)
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
          else
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
-                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub)
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
          end if
       end do
       !$omp end do
@@ -164,9 +171,10 @@ contains
 
    !> acc_visc gets the viscous part only when split (else it is added to acc_sph), acc_gz
    !! the gravity softening-gradient term only when with_zeta (otherwise the caller passes
-   !! any (3,n) array; it is not touched)
+   !! any (3,n) array; it is not touched); pot_g: the softening of the tree's near pairs is
+   !! completed (module header; only with with_zeta)
    subroutine hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, split, acc_gz, &
-                         with_zeta, dudt, vsig, leaves, sub)
+                         with_zeta, dudt, vsig, leaves, sub, pot_g)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
@@ -177,16 +185,18 @@ contains
       real(dp), intent(inout) :: vsig(n)
       type(tree_nodes_t), intent(inout) :: leaves
       integer, allocatable, intent(inout) :: sub(:)
+      real(dp), intent(inout), optional :: pot_g(n)
       integer :: a, ns, j, js, k, first, last
       real(dp) :: xa(3), ha, va(3), aa, ca, ala, rhoa, rs, d(3), r2, r, rinv, hb
       real(dp) :: f, df, fa, fb, ex(3), w, fp, vs, pi_ab, fbar, ap(3), av(3), du, vmax
-      real(dp) :: hainv, hainv4, hbinv, za, ag(3), lo(3), hi(3), hmax
-      logical :: any_active
+      real(dp) :: hainv, hainv4, hbinv, za, ag(3), lo(3), hi(3), hmax, rcap, frs, phs, pg
+      logical :: any_active, with_soft
 
       call tree_leaf_info(t, il, first, last, lo, hi, hmax)
       any_active = any(active(first:last))
       if (.not. any_active) return
       call tree_walk(t, lo, hi, kernel_radius*hmax, .true., leaves)
+      with_soft = present(pot_g)
 
       do a = first, last
          if (.not. active(a)) cycle
@@ -200,6 +210,8 @@ contains
          ala = aux(3, a)
          rhoa = rho(a)
          za = aux(4, a)
+         rcap = newton_rinv_cap(ha)
+         pg = 0.0_dp
          ag = 0.0_dp
          ap = 0.0_dp
          av = 0.0_dp
@@ -214,7 +226,15 @@ contains
                r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
                hb = h(k)
                rs = kernel_radius*max(ha, hb)
-               if (r2 >= rs*rs .or. r2 <= 0.0_dp) cycle
+               if (r2 >= rs*rs) cycle
+               if (r2 <= 0.0_dp) then
+                  ! coincident: no force; the tree left the pair out, its softened potential here
+                  if (with_soft) then
+                     call soft_pair_force_phi(0.0_dp, hainv, 1.0_dp/hb, 0.0_dp, frs, phs)
+                     pg = pg + mass(k)*phs
+                  end if
+                  cycle
+               end if
                r = sqrt(r2)
                rinv = 1.0_dp/r
                call kernel_f_df(r*hainv, f, df)
@@ -227,6 +247,11 @@ contains
                fp = mass(k)*(aa*fa + aux(1, k)*fb)
                ap = ap - fp*ex
                ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
+               if (with_soft) then
+                  call soft_pair_correction(r, hainv, hbinv, rinv, rcap, frs, phs)
+                  ag = ag - mass(k)*frs*d
+                  pg = pg + mass(k)*phs
+               end if
                du = du + aa*mass(k)*w*fa
                vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
                vmax = max(vmax, max(ca, aux(2, k)) - vsig_dt_beta*min(w, 0.0_dp))
@@ -245,6 +270,7 @@ contains
             acc_sph(:, a) = ap + av
          end if
          if (with_zeta) acc_gz(:, a) = acc_gz(:, a) + ag
+         if (with_soft) pot_g(a) = pot_g(a) + pg
          dudt(a) = du
          vsig(a) = vmax
       end do

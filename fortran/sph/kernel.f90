@@ -10,6 +10,11 @@
 !! Softened gravity: phi(r,h) is the potential per unit source mass of a kernel-shaped
 !! mass distribution; it is -1/r for r >= 2h, so pairs beyond the kernel support are
 !! exactly Newtonian and the tree needs no softening outside 2 max(h_a, h_b).
+!! soft_pair_correction is the softened pair minus the point-mass pair, with 1/r capped at
+!! newton_rinv_cap(h_a) = 1/(newton_cap_fraction h_a) (it vanishes for r >= 2 max(h_a, h_b)):
+!! the engine's tree sums near pairs as point masses and the hydro pair loop adds it
+!! (gravity.f90, docs/decisions/gravity-softening-in-hydro.md). The cap keeps both terms
+!! finite and their cancellation within a factor 1/newton_cap_fraction^2 of round-off.
 !!
 !! References: Monaghan & Lattanzio (1985, A&A 149, 135); Price (2012, JCP 231, 759) §2;
 !! Price & Monaghan (2007, MNRAS 374, 1347) App. A (softening, its h derivative).
@@ -25,9 +30,12 @@ module kernel
    real(dp), parameter, public :: eta_default = 1.2_dp
    !> normalisation of W in 3D
    real(dp), parameter, public :: kernel_norm = 1.0_dp/pi
+   !> r / h_a below which the point-mass stand-in of a softened pair keeps 1/r fixed
+   real(dp), parameter :: newton_cap_fraction = 0.1_dp
 
    public :: kernel_f_df, kernel_w, kernel_dwdr, kernel_dwdh
    public :: soft_phi, soft_dphidr, soft_dphidh, soft_force_phi, soft_force_phi_fast, soft_pair_force_phi
+   public :: newton_rinv_cap, soft_pair_correction
 
 contains
 
@@ -172,5 +180,25 @@ contains
       fr = 0.5_dp*(fa + fb)
       phi = 0.5_dp*(pa + pb)
    end subroutine soft_pair_force_phi
+
+   !> the largest 1/r of the point-mass stand-in of a pair of particle a (module header)
+   pure function newton_rinv_cap(ha) result(rcap)
+      real(dp), intent(in) :: ha
+      real(dp) :: rcap
+      rcap = 1.0_dp/(newton_cap_fraction*ha)
+   end function newton_rinv_cap
+
+   !> soft_pair_force_phi minus the point-mass pair with 1/r capped at rcap
+   !! (newton_rinv_cap(h_a)): fr multiplies m_b (r_a - r_b) in the acceleration of a, phi
+   !! is per unit m_b. Arguments as soft_pair_force_phi (r > 0).
+   pure subroutine soft_pair_correction(r, hainv, hbinv, rinv, rcap, fr, phi)
+      real(dp), intent(in) :: r, hainv, hbinv, rinv, rcap
+      real(dp), intent(out) :: fr, phi
+      real(dp) :: rn
+      call soft_pair_force_phi(r, hainv, hbinv, rinv, fr, phi)
+      rn = min(rinv, rcap)
+      fr = fr - rn*rn*rn
+      phi = phi + rn
+   end subroutine soft_pair_correction
 
 end module kernel

@@ -41,7 +41,7 @@ module density
    integer, parameter, public :: density_err_input = 1     !< n or eta invalid
    integer, parameter, public :: density_err_unconverged = 2
 
-   public :: density_solve
+   public :: density_solve, grow_neighbour_buffer
 
 contains
 
@@ -184,7 +184,7 @@ contains
          ! one slot more than the leaf's particles: each is written at nnb + 1 and kept by
          ! advancing nnb, branch-free (the test is unpredictable)
          if (nnb + leaves%last(j) - leaves%first(j) + 2 > size(nbk)) &
-            call grow(nbk, nbr, nnb + leaves%last(j) - leaves%first(j) + 2)
+            call grow_neighbour_buffer(nbk, nbr, nnb + leaves%last(j) - leaves%first(j) + 2)
          do k = leaves%first(j), leaves%last(j)
             d = pos(:, k) - x
             r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
@@ -195,8 +195,9 @@ contains
       end do
    end subroutine filter_leaves
 
-   !> enlarge the thread's neighbour buffer to at least need entries (rare)
-   subroutine grow(nbk, nbr, need)
+   !> enlarge a thread's neighbour buffer (indices, a real per entry) to at least need
+   !! entries, keeping its contents (rare; also hydro.f90's)
+   subroutine grow_neighbour_buffer(nbk, nbr, need)
       integer, allocatable, intent(inout) :: nbk(:)
       real(dp), allocatable, intent(inout) :: nbr(:)
       integer, intent(in) :: need
@@ -212,7 +213,7 @@ contains
       rk(1:size(nbr)) = nbr
       call move_alloc(ik, nbk)
       call move_alloc(rk, nbr)
-   end subroutine grow
+   end subroutine grow_neighbour_buffer
 
    !> sum_b m_b W(r_ab, h) and sum_b m_b dW/dh over the neighbour list
    pure subroutine sums(mass, nbk, nbr, nnb, h, rhos, drhodh)

@@ -64,6 +64,7 @@ module hydro
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, newton_rinv_cap, soft_pair_correction, soft_pair_force_phi
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, tree_leaf_info
    use eos, only: eos_sound_speed
+   use density, only: grow_neighbour_buffer
    implicit none
    private
 
@@ -90,6 +91,8 @@ module hydro
    real(dp), parameter :: balsara_eps = 1.0e-4_dp
 
    integer, parameter, public :: hydro_err_input = 1
+   !> first size of a thread's neighbour buffer (grown on demand)
+   integer, parameter :: initial_capacity = 512
 
    public :: hydro_forces, viscosity_switch_rate, balsara_factor
    public :: cullen_dehnen_alpha, cullen_dehnen_limiter, viscosity_switch_from_name
@@ -119,7 +122,8 @@ contains
       real(dp), intent(inout), optional :: pot_gravity(n)
       real(dp), allocatable :: aux(:, :)
       type(tree_nodes_t) :: leaves
-      integer, allocatable :: sub(:)
+      integer, allocatable :: sub(:), nbk(:)
+      real(dp), allocatable :: nbr2(:)
       integer :: k, il
       logical :: with_zeta, with_lorentz, split
       ierr = 0
@@ -147,25 +151,27 @@ contains
          if (with_zeta) aux(4, k) = 0.5_dp*zeta(k)/omega(k)
       end do
       !$omp end parallel do
-      !$omp parallel private(leaves, sub)
+      !$omp parallel private(leaves, sub, nbk, nbr2)
+      allocate (nbk(initial_capacity), nbr2(initial_capacity))
       !$omp do schedule(dynamic, 4)
       do il = 1, tree_leaf_count(t)
          ! arrays not asked for are stood in for by acc_sph: hydro_leaf does not touch them
          if (with_zeta .and. split) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
-                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity)
          else if (with_zeta) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
-                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
+                            split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity)
          else if (split) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
-                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity)
          else
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
-                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, pot_gravity)
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity)
          end if
       end do
       !$omp end do
+      deallocate (nbk, nbr2)
       !$omp end parallel
    end subroutine hydro_forces
 
@@ -174,7 +180,7 @@ contains
    !! any (3,n) array; it is not touched); pot_g: the softening of the tree's near pairs is
    !! completed (module header; only with with_zeta)
    subroutine hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, split, acc_gz, &
-                         with_zeta, dudt, vsig, leaves, sub, pot_g)
+                         with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_g)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
@@ -185,8 +191,11 @@ contains
       real(dp), intent(inout) :: vsig(n)
       type(tree_nodes_t), intent(inout) :: leaves
       integer, allocatable, intent(inout) :: sub(:)
+      !> the neighbours of one particle: index, r^2 (filled here, grown on demand)
+      integer, allocatable, intent(inout) :: nbk(:)
+      real(dp), allocatable, intent(inout) :: nbr2(:)
       real(dp), intent(inout), optional :: pot_g(n)
-      integer :: a, ns, j, js, k, first, last
+      integer :: a, ns, j, js, jn, nnb, k, first, last
       real(dp) :: xa(3), ha, va(3), aa, ca, ala, rhoa, rs, d(3), r2, r, rinv, hb
       real(dp) :: f, df, fa, fb, ex(3), w, fp, vs, pi_ab, fbar, ap(3), av(3), du, vmax
       real(dp) :: hainv, hainv4, hbinv, za, ag(3), lo(3), hi(3), hmax, rcap, frs, phs, pg
@@ -218,50 +227,61 @@ contains
          du = 0.0_dp
          vmax = ca
          call tree_nodes_near(leaves, xa, kernel_radius*ha, .true., sub, ns)
+         ! the pairs with r < kernel_radius max(h_a, h_b), in leaf order: each candidate is
+         ! written at nnb + 1 and kept by advancing nnb, branch-free (the test is unpredictable)
+         nnb = 0
          do js = 1, ns
             j = sub(js)
+            if (nnb + leaves%last(j) - leaves%first(j) + 2 > size(nbk)) &
+               call grow_neighbour_buffer(nbk, nbr2, nnb + leaves%last(j) - leaves%first(j) + 2)
             do k = leaves%first(j), leaves%last(j)
-               if (k == a) cycle
                d = xa - pos(:, k)
                r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
-               hb = h(k)
-               rs = kernel_radius*max(ha, hb)
-               if (r2 >= rs*rs) cycle
-               if (r2 <= 0.0_dp) then
-                  ! coincident: no force; the tree left the pair out, its softened potential here
-                  if (with_soft) then
-                     call soft_pair_force_phi(0.0_dp, hainv, 1.0_dp/hb, 0.0_dp, frs, phs)
-                     pg = pg + mass(k)*phs
-                  end if
-                  cycle
-               end if
-               r = sqrt(r2)
-               rinv = 1.0_dp/r
-               call kernel_f_df(r*hainv, f, df)
-               fa = kernel_norm*df*hainv4
-               hbinv = 1.0_dp/hb
-               call kernel_f_df(r*hbinv, f, df)
-               fb = kernel_norm*df*(hbinv*hbinv)**2
-               ex = d*rinv
-               w = (va(1) - vel(1, k))*ex(1) + (va(2) - vel(2, k))*ex(2) + (va(3) - vel(3, k))*ex(3)
-               fp = mass(k)*(aa*fa + aux(1, k)*fb)
-               ap = ap - fp*ex
-               ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
+               rs = kernel_radius*max(ha, h(k))
+               nbk(nnb + 1) = k
+               nbr2(nnb + 1) = r2
+               nnb = nnb + merge(1, 0, r2 < rs*rs .and. k /= a)
+            end do
+         end do
+         do jn = 1, nnb
+            k = nbk(jn)
+            r2 = nbr2(jn)
+            d = xa - pos(:, k)
+            hb = h(k)
+            if (r2 <= 0.0_dp) then
+               ! coincident: no force; the tree left the pair out, its softened potential here
                if (with_soft) then
-                  call soft_pair_correction(r, hainv, hbinv, rinv, rcap, frs, phs)
-                  ag = ag - mass(k)*frs*d
+                  call soft_pair_force_phi(0.0_dp, hainv, 1.0_dp/hb, 0.0_dp, frs, phs)
                   pg = pg + mass(k)*phs
                end if
-               du = du + aa*mass(k)*w*fa
-               vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
-               vmax = max(vmax, max(ca, aux(2, k)) - vsig_dt_beta*min(w, 0.0_dp))
-               if (w < 0.0_dp) then
-                  pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + rho(k)))
-                  fbar = 0.5_dp*(fa + fb)
-                  av = av - mass(k)*pi_ab*fbar*ex
-                  du = du + 0.5_dp*mass(k)*pi_ab*w*fbar
-               end if
-            end do
+               cycle
+            end if
+            r = sqrt(r2)
+            rinv = 1.0_dp/r
+            call kernel_f_df(r*hainv, f, df)
+            fa = kernel_norm*df*hainv4
+            hbinv = 1.0_dp/hb
+            call kernel_f_df(r*hbinv, f, df)
+            fb = kernel_norm*df*(hbinv*hbinv)**2
+            ex = d*rinv
+            w = (va(1) - vel(1, k))*ex(1) + (va(2) - vel(2, k))*ex(2) + (va(3) - vel(3, k))*ex(3)
+            fp = mass(k)*(aa*fa + aux(1, k)*fb)
+            ap = ap - fp*ex
+            ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
+            if (with_soft) then
+               call soft_pair_correction(r, hainv, hbinv, rinv, rcap, frs, phs)
+               ag = ag - mass(k)*frs*d
+               pg = pg + mass(k)*phs
+            end if
+            du = du + aa*mass(k)*w*fa
+            vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
+            vmax = max(vmax, max(ca, aux(2, k)) - vsig_dt_beta*min(w, 0.0_dp))
+            if (w < 0.0_dp) then
+               pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + rho(k)))
+               fbar = 0.5_dp*(fa + fb)
+               av = av - mass(k)*pi_ab*fbar*ex
+               du = du + 0.5_dp*mass(k)*pi_ab*w*fbar
+            end if
          end do
          if (split) then
             acc_sph(:, a) = ap

@@ -287,7 +287,7 @@ contains
                call option_fail(source//', line '//int_text(line)//': &'//name//' appears twice; '// &
                                 'give each group once', ierr, msg)
             else
-               seen = [seen, name]
+               seen = [character(len=group_len) :: seen, name]
                group = name
             end if
          case ('/')

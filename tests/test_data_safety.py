@@ -529,8 +529,10 @@ def test_an_interval_of_another_length_keeps_the_step_lengths(tmp_path):
 
 def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
     """LevelInterval (0.6.3) is checked like every checkpoint value: a NaN or negative one
-    makes the checkpoint unreadable, and the restart refuses it. A checkpoint written before
-    0.6.3 has none: it restarts, keeping its levels as they are for the first interval."""
+    makes the checkpoint unreadable, and the restart refuses it; so does a non-finite
+    Checkpoint/Time (accepted before 0.6.4, when the restart then failed on the end time's
+    test, and trapped in debug_checks builds). A checkpoint written before 0.6.3 has no
+    LevelInterval: it restarts, keeping its levels as they are for the first interval."""
     from pytdek import snapshot, star
     ic = star.polytrope_particles(200, gamma=5.0 / 3.0, seed=5)
     snapshot.write_snapshot(tmp_path / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
@@ -550,12 +552,13 @@ def test_a_checkpoint_level_interval_is_validated_and_may_be_absent(tmp_path):
     assert interval == pytest.approx(0.5 * 3600.0 / 4.925e0, rel=1e-3), interval
     restart = [str(engine_path()), str(tmp_path / "first.nml"), "--set", "run.restart=.true.",
                "--set", "run.t_end=-1.0"]
-    for bad in (float("nan"), -1.0):
+    for attr, bad in (("LevelInterval", float("nan")), ("LevelInterval", -1.0), ("Time", float("nan")),
+                      ("Time", float("inf"))):
         newest.write_bytes(pristine)
         with h5py.File(newest, "r+") as f:
-            f["Checkpoint"].attrs["LevelInterval"] = bad
+            f["Checkpoint"].attrs[attr] = bad
         result = subprocess.run(restart, capture_output=True, text=True)
-        assert result.returncode == 2 and "unreadable" in result.stdout + result.stderr, (bad, result.stderr)
+        assert result.returncode == 2 and "unreadable" in result.stdout + result.stderr, (attr, bad, result.stderr)
     newest.write_bytes(pristine)
     with h5py.File(newest, "r+") as f:
         del f["Checkpoint"].attrs["LevelInterval"]

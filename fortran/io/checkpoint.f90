@@ -18,6 +18,7 @@ module checkpoint
    use file_utils, only: rename_file, file_exists, remove_file, list_directory
    use version, only: code_version, code_source
    use sorting, only: sort_index
+   use, intrinsic :: ieee_arithmetic, only: ieee_is_finite
    implicit none
    private
 
@@ -221,12 +222,20 @@ contains
       call h5_attr_read(group, 'NextOutput', state%next_output, status); ierr = max(ierr, abs(status))
       call h5_attr_read(group, 'SyncIndex', state%sync_index, status); ierr = max(ierr, abs(status))
       call h5_attr_read(group, 'Counters', counters, status); ierr = max(ierr, abs(status))
+      ! values tested for finiteness before any comparison (a NaN compared traps in
+      ! debug_checks builds)
+      if (.not. ieee_is_finite(state%time)) ierr = max(ierr, 1)
       ! checkpoints before engine 0.6.3 lack it: the first interval keeps the levels as they are
       parts%level_interval = 0.0_dp
       if (h5_attr_exists(group, level_interval_name)) then
          call h5_attr_read(group, level_interval_name, parts%level_interval, status); ierr = max(ierr, abs(status))
-         if (status == 0 .and. .not. (parts%level_interval >= 0.0_dp .and. parts%level_interval <= huge(1.0_dp))) &
-            ierr = max(ierr, 1)
+         if (status == 0) then
+            if (.not. ieee_is_finite(parts%level_interval)) then
+               ierr = max(ierr, 1)
+            else if (parts%level_interval < 0.0_dp) then
+               ierr = max(ierr, 1)
+            end if
+         end if
       end if
       call h5_attr_read_string(group, 'Options', text, status); ierr = max(ierr, abs(status))
       options_text = trim(text)

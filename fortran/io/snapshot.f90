@@ -375,12 +375,19 @@ contains
             call fault('PartType0/Coordinates', k, 'is not finite')
          else if (.not. all(ieee_is_finite(parts%vel(:, k)))) then
             call fault('PartType0/Velocities', k, 'is not finite')
-         else if (.not. (ieee_is_finite(parts%mass(k)) .and. parts%mass(k) > 0.0_dp)) then
+         else if (.not. ieee_is_finite(parts%mass(k))) then
+            ! finiteness before the sign: a NaN compared traps in debug_checks builds
+            call fault('PartType0/Masses', k, 'must be finite and > 0')
+         else if (parts%mass(k) <= 0.0_dp) then
             call fault('PartType0/Masses', k, 'must be finite and > 0')
          else if (gas) then
-            if (.not. (ieee_is_finite(parts%u(k)) .and. parts%u(k) >= 0.0_dp)) then
+            if (.not. ieee_is_finite(parts%u(k))) then
                call fault('PartType0/InternalEnergy', k, 'must be finite and >= 0')
-            else if (.not. (ieee_is_finite(parts%h(k)) .and. parts%h(k) >= 0.0_dp)) then
+            else if (parts%u(k) < 0.0_dp) then
+               call fault('PartType0/InternalEnergy', k, 'must be finite and >= 0')
+            else if (.not. ieee_is_finite(parts%h(k))) then
+               call fault('PartType0/SmoothingLength', k, 'must be finite and >= 0')
+            else if (parts%h(k) < 0.0_dp) then
                call fault('PartType0/SmoothingLength', k, 'must be finite and >= 0')
             end if
          end if

@@ -11,7 +11,9 @@ a, b = [x for i, x in enumerate(args) if x != "--ignore-attribute" and (i == 0 o
 bad = 0
 snaps = sorted(os.path.basename(p) for p in glob.glob(f"{a}/snap_*.h5"))
 assert snaps == sorted(os.path.basename(p) for p in glob.glob(f"{b}/snap_*.h5")), "snapshot lists differ"
-for s in snaps + ["accreted.h5"]:
+# accreted.h5 (scene tde) and relaxed_star.h5 (scene relax) where either side has them
+extra = [x for x in ("accreted.h5", "relaxed_star.h5") if os.path.exists(f"{a}/{x}") or os.path.exists(f"{b}/{x}")]
+for s in snaps + extra:
     with h5py.File(f"{a}/{s}") as fa, h5py.File(f"{b}/{s}") as fb:
         def walk(ga, gb, path):
             global bad

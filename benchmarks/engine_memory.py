@@ -2,8 +2,12 @@
 SPH relaxation scene (self-gravity, density, hydro, block timesteps, outputs and a
 checkpoint) at two particle numbers; the difference over the difference in N is the
 memory each particle costs, free of the fixed part (libraries, HDF5, buffers).
+--scene tde measures a disruption instead (the same placed star, 10^6 Msun, beta = 1
+from 3 r_t, a short window; --coords KS, BL or newtonian): a scene stores the fields
+its features need (particle_fields.f90 need_*), so a relativistic disruption with hole
+substeps takes more than a relaxation.
 
-    ./tdek python benchmarks/engine_memory.py [--n 20000 100000]
+    ./tdek python benchmarks/engine_memory.py [--n 20000 100000] [--scene tde --coords KS]
 
 Peak RSS from /usr/bin/time -f %M (kB). Prints a table and the per-particle figure.
 """
@@ -23,14 +27,21 @@ from pytdek.engine import engine_path  # noqa: E402
 T_DYN_S = (RSUN_CM**3 / (G_CGS * MSUN_G)) ** 0.5  # solar star
 
 
-def peak_rss_kb(workdir: Path, n: int) -> tuple[int, float]:
+def peak_rss_kb(workdir: Path, n: int, scene: str = "relax", coords: str = "KS") -> tuple[int, float]:
     star_file = placed_star(workdir / f"placed_{n}.h5", n)
     out = workdir / f"out_{n}"
     t_end = 0.02 * T_DYN_S
     nml = workdir / f"run_{n}.nml"
-    nml.write_text(f"&run scene = 'relax' output_dir = '{out}' t_end = {t_end} t_unit = 's'\n"
-                   f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
-                   f"&star ic_file = '{star_file}' /\n&relax method = 'damped' damping = 1.0 ekin_stop = 0.0 /\n")
+    if scene == "relax":
+        nml.write_text(f"&run scene = 'relax' output_dir = '{out}' t_end = {t_end} t_unit = 's'\n"
+                       f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
+                       f"&star ic_file = '{star_file}' /\n&relax method = 'damped' damping = 1.0 ekin_stop = 0.0 /\n")
+    else:
+        t_end = 2.0  # GM/c^3: a few substeps of every particle
+        nml.write_text(f"&run scene = 'tde' output_dir = '{out}' t_end = {t_end} t_unit = 'M'\n"
+                       f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
+                       f"&blackhole mass_msun = 1.0e6 spin = 0.0 coords = '{coords}' /\n"
+                       f"&star ic_file = '{star_file}' /\n&orbit beta = 1.0 r0_rt = 3.0 /\n")
     p = subprocess.run(["/usr/bin/time", "-f", "%M %e", str(engine_path()), str(nml)],
                        capture_output=True, text=True)
     if p.returncode != 0:
@@ -42,11 +53,13 @@ def peak_rss_kb(workdir: Path, n: int) -> tuple[int, float]:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs=2, default=[20000, 100000])
+    ap.add_argument("--scene", choices=["relax", "tde"], default="relax")
+    ap.add_argument("--coords", choices=["KS", "BL", "newtonian"], default="KS")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         rows = []
         for n in args.n:
-            kb, wall = peak_rss_kb(Path(tmp), n)
+            kb, wall = peak_rss_kb(Path(tmp), n, args.scene, args.coords)
             rows.append([n, kb, f"{kb * 1024 / n:.0f}", f"{wall:.1f}"])
     (n0, kb0), (n1, kb1) = [(r[0], r[1]) for r in rows]
     print(markdown_table(["N", "peak RSS (kB)", "RSS / N (B)", "wall (s)"], rows))

@@ -33,11 +33,13 @@ HYDRO_SCRATCH_DOUBLES = 4
 PERMUTE_SCRATCH_DOUBLES = 1
 
 
-def engine_state_bytes():
+def engine_state_bytes(needs=("always", "relativistic", "split")):
     """the engine's persistent particle state per particle (SPH scenes): every stored
-    row of the particle field table (fortran/base/particle_fields.f90; divv_start is one)"""
+    row of the particle field table (fortran/base/particle_fields.f90; divv_start is one)
+    that a scene with these needs stores (default: a relativistic disruption with hole
+    substeps, the largest)"""
     from pytdek import snapshot
-    return sum(row["bytes"] for row in snapshot.engine_field_table())
+    return sum(row["bytes"] for row in snapshot.engine_field_table() if row["need"] in needs)
 
 
 def worker(n, reps):

@@ -45,6 +45,7 @@ __all__ = ["FIELDS", "engine_field_table", "engine_fields", "read_field_table", 
 _STORAGE = {1: ((), "f8"), 2: ((3,), "f8"), 3: ((), "i8"), 4: ((), "i4"), 5: ((), "bool")}
 _OUTPUT = {0: "none", 1: "snapshot", 2: "snapshot_gas", 3: "checkpoint"}
 _FAMILY = {1: "base", 2: "sph"}
+_NEED = {0: "always", 1: "split", 2: "relativistic", 3: "newtonian"}
 
 
 def engine_field_table() -> list[dict]:
@@ -52,12 +53,14 @@ def engine_field_table() -> list[dict]:
     (particles_t component), dataset ('' if never written), shape (trailing), dtype,
     units, description, family ('base' or 'sph'), output ('none', 'snapshot',
     'snapshot_gas' (scenes with gas), 'checkpoint'), bytes (per particle in the
-    engine's memory in an SPH scene; 0 for a field it derives when written, as Density))."""
+    engine's memory in an SPH scene; 0 for a field it derives when written, as Density),
+    need (the SPH scenes that store it: 'always', 'split' (hole substeps),
+    'relativistic', 'newtonian' (not relativistic: SPH and self-gravity as one sum)))."""
     from . import _tdek
     b = _tdek.bind_sph
     rows = []
     for f in range(1, int(b.particle_field_count()) + 1):
-        name, dataset, units, description, storage, family, where, nbytes, ierr = b.particle_field_info(f)
+        name, dataset, units, description, storage, family, where, nbytes, need, ierr = b.particle_field_info(f)
         if ierr != 0:
             raise RuntimeError(f"particle_field_info({f}): ierr {ierr}")
         shape, dtype = _STORAGE[int(storage)]
@@ -65,7 +68,7 @@ def engine_field_table() -> list[dict]:
                          dtype=np.dtype(dtype), units=units.decode().strip(),
                          description=description.decode().strip(),
                          family=_FAMILY[int(family)], output=_OUTPUT[int(where)],
-                         bytes=int(nbytes)))
+                         bytes=int(nbytes), need=_NEED[int(need)]))
     return rows
 
 

@@ -455,7 +455,9 @@ def test_a_stop_in_mid_interval_checkpoints_a_state_a_restart_can_start_from(tmp
         t_stop = f["Header"].attrs["Time"]
         x = f["PartType0/Coordinates"][:]
         acc = f["Checkpoint/Accelerations"][:]
-        fluid = f["Checkpoint/SPH_AccSPH"][:] + f["Checkpoint/SPH_AccGrav"][:]
+        # a Newtonian scene stores SPH + self-gravity as one sum (particle_fields.f90 need_newtonian)
+        assert "SPH_AccSPH" not in f["Checkpoint"] and "SPH_AccGrav" not in f["Checkpoint"]
+        fluid = f["Checkpoint/SPH_AccForce"][:]
     hole = -x / np.linalg.norm(x, axis=1)[:, None] ** 3
     np.testing.assert_allclose(acc, fluid + hole, rtol=0, atol=1e-12 * np.abs(hole).max())
     snaps = sorted((tmp_path / "whole").glob("snap_[0-9]*.h5"))

@@ -185,6 +185,32 @@ def test_step_evaluation_equals_its_parts():
     np.testing.assert_allclose(vsig, hy["vsig"][k], rtol=1e-12)
 
 
+def test_the_summed_layout_stores_exactly_the_sum_of_the_parts():
+    """A scene that is not relativistic stores SPH and self-gravity as one sum (acc_force,
+    particle_fields.f90 need_newtonian): hydro adds the SPH acceleration to the tree's
+    gravity. sph_step_force_sum (that layout) against sph_step_eval (the two parts, as a
+    relativistic scene stores them) on the same particles: the same tree order, and the
+    sum bit for bit equal to acc_sph + acc_grav, the sum the two-part layout forms."""
+    from pytdek import _tdek
+
+    rng = np.random.default_rng(12)
+    n = 2000
+    pos = rng.normal(size=(n, 3))
+    vel = rng.normal(size=(n, 3)) * 0.2
+    m = np.full(n, 1.0 / n)
+    u = rng.uniform(0.1, 0.3, n)
+    alpha = rng.uniform(0.1, 1.0, n)
+    inputs = [np.array(a.T if a.ndim == 2 else a, order="F") for a in (pos, vel, m, u, alpha)]
+    acc_force, order_sum, ierr = _tdek.bind_sph.sph_step_force_sum(*inputs, GAMMA, 0.5, np.zeros(n))
+    assert ierr == 0
+    ps, vs, ms, us, als = (a.copy(order="F") for a in inputs)
+    _, _, acc, ag, *_, order, _, _, ierr = _tdek.bind_sph.sph_step_eval(ps, vs, ms, us, als, GAMMA, 0.5, np.zeros(n))
+    assert ierr == 0
+    np.testing.assert_array_equal(order_sum, order)
+    assert np.abs(acc).max() > 0 and np.abs(ag).max() > 0
+    assert np.array_equal(acc_force, acc + ag)
+
+
 def test_coincident_particles_stay_finite():
     """Two particles at the same place (duplicated initial conditions) give finite
     densities, forces and potentials everywhere"""

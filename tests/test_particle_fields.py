@@ -15,19 +15,33 @@ N_STAR = 300
 T_DYN_S = (RSUN_CM**3 / (G_CGS * MSUN_G)) ** 0.5  # solar star
 
 
-@pytest.fixture(scope="module")
-def sph_run(tmp_path_factory):
-    """a short relaxation of a placed star: snapshots and a checkpoint of an SPH scene"""
+#: the SPH scenes' layouts (particle_fields.f90 need_*): a relaxation stores SPH and
+#: self-gravity as one sum; a KS disruption with hole substeps stores them apart, with the
+#: relativistic rates and the hole flow's velocity (not written)
+LAYOUTS = {"relax": ("always", "newtonian"), "tde_ks": ("always", "relativistic", "split")}
+
+
+@pytest.fixture(scope="module", params=sorted(LAYOUTS))
+def sph_run(request, tmp_path_factory):
+    """a short relaxation, or a short KS disruption, of a placed star: snapshots and a
+    checkpoint of an SPH scene"""
     d = tmp_path_factory.mktemp("fields")
     ic = star.polytrope_particles(N_STAR, gamma=5.0 / 3.0, seed=5)
     snapshot.write_snapshot(d / "placed.h5", {"Scene": "placed"}, star.snapshot_fields(ic))
-    groups = {"run": {"scene": "relax", "output_dir": str(d / "out"), "t_end": 1.0 * T_DYN_S, "t_unit": "s",
-                      "dt_output": 0.5 * T_DYN_S, "dt_checkpoint": 0.5 * T_DYN_S},
-              "star": {"ic_file": str(d / "placed.h5")},
-              "relax": {"method": "damped", "damping": 1.0, "ekin_stop": 0.0}}
+    if request.param == "relax":
+        groups = {"run": {"scene": "relax", "output_dir": str(d / "out"), "t_end": 1.0 * T_DYN_S, "t_unit": "s",
+                          "dt_output": 0.5 * T_DYN_S, "dt_checkpoint": 0.5 * T_DYN_S},
+                  "star": {"ic_file": str(d / "placed.h5")},
+                  "relax": {"method": "damped", "damping": 1.0, "ekin_stop": 0.0}}
+    else:
+        groups = {"run": {"scene": "tde", "output_dir": str(d / "out"), "t_end": 4.0, "t_unit": "M",
+                          "dt_output": 2.0, "dt_checkpoint": 2.0},
+                  "blackhole": {"mass_msun": 1e6, "spin": 0.5, "coords": "KS"},
+                  "star": {"ic_file": str(d / "placed.h5"), "n_particles": N_STAR},
+                  "orbit": {"beta": 1.0, "r0_rt": 3.0}}
     result = run_engine_nml(d, namelist(**groups))
     assert result.returncode == 0, result.stderr
-    return d / "out"
+    return request.param, d / "out"
 
 
 def test_engine_table_is_consistent():
@@ -47,6 +61,7 @@ def test_engine_table_is_consistent():
 
 
 def test_snapshot_field_list_from_file_equals_engine_table(sph_run):
+    _, sph_run = sph_run
     snap = sorted(sph_run.glob("snap_[0-9]*.h5"))[-1]
     from_file = snapshot.read_field_table(snap)
     table = snapshot.FIELDS
@@ -74,12 +89,16 @@ def _datasets(path):
 
 
 def test_checkpoint_round_trip_restores_every_table_field(sph_run, tmp_path):
+    layout, sph_run = sph_run
     latest = sph_run / (sph_run / "checkpoint_latest").read_text().strip()
     ierr = _tdek.bind_sph.checkpoint_copy(str(sph_run), str(tmp_path))
     assert ierr == 0
     copy = tmp_path / (tmp_path / "checkpoint_latest").read_text().strip()
     a, b = _datasets(latest), _datasets(copy)
-    written = {k: v for k, v in snapshot.engine_fields(("snapshot", "snapshot_gas", "checkpoint")).items()}
+    written = {k: v for k, v in snapshot.engine_fields(("snapshot", "snapshot_gas", "checkpoint")).items()
+               if v["need"] in LAYOUTS[layout]}
+    # the scene writes exactly the fields of its layout
+    assert set(a) == set(written) == set(b)
     for name, row in written.items():
         assert name in a and name in b, name
         values_a, dtype_a, attrs_a = a[name]

@@ -35,9 +35,12 @@ module memory
 
 contains
 
-   !> the estimate of the engine's peak memory per particle in an SPH scene
-   pure integer function memory_sph_bytes_per_particle()
-      memory_sph_bytes_per_particle = table_bytes(.true.) + tree_bytes_per_particle + scratch_bytes_per_particle
+   !> the estimate of the engine's peak memory per particle in an SPH scene with these
+   !! features (particle_fields.f90 need_*: steps split around the hole's flow, relativistic)
+   pure integer function memory_sph_bytes_per_particle(split_steps, relativistic)
+      logical, intent(in) :: split_steps, relativistic
+      memory_sph_bytes_per_particle = table_bytes(.true., split_steps, relativistic) + tree_bytes_per_particle + &
+                                      scratch_bytes_per_particle
    end function memory_sph_bytes_per_particle
 
    !> large blocks (large_block_bytes and up) are returned to the system when released;

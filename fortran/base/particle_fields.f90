@@ -24,6 +24,10 @@ module particle_fields
    !> a snapshot field absent from a file being read: the run fails; the field keeps its
    !! initial value; it becomes 1; it becomes 1..n (IDs)
    integer, parameter, public :: absent_fails = 1, absent_initial = 2, absent_one = 3, absent_index = 4
+   !> which SPH scenes need a field: all; those that split steps around the hole's flow
+   !! (hole substeps); relativistic ones (the force covector's dP/dt and dPhi/dt terms
+   !! and the pressure's Gamma); the others (SPH and self-gravity kept as one sum)
+   integer, parameter, public :: need_always = 0, need_split = 1, need_relativistic = 2, need_newtonian = 3
 
    type, public :: field_t
       character(len=16) :: name = ''          !< particles_t component
@@ -39,6 +43,9 @@ module particle_fields
       !! SPH fields (particles.f90 particles_derive): particles_allocate_sph releases it,
       !! and the writers form it when they write it
       logical :: sph_derived = .false.
+      !> an SPH field that only some scenes need (need_*): particles_allocate_sph allocates
+      !! it where the scene's features ask for it and releases it elsewhere
+      integer :: need = need_always
    end type field_t
 
    character(len=*), parameter :: len_unit = 'code length (UnitLength_in_cm)'
@@ -52,9 +59,9 @@ module particle_fields
    integer, parameter, public :: f_pos = 1, f_vel = 2, f_id = 3, f_mass = 4, f_lorentz = 5, f_u = 6, &
                                  f_rho = 7, f_h = 8, f_pot = 9, f_acc = 10, f_level = 11, f_remove = 12, &
                                  f_zeta = 13, f_dudt = 14, f_omega = 15, f_divv = 16, f_curlv = 17, &
-                                 f_alpha = 18, f_balsara = 19, f_vsig = 20, f_density_sph = 21, &
-                                 f_dpot_dt = 22, f_dlnlorentz_dt = 23, f_acc_sph = 24, f_acc_grav = 25, &
-                                 f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_density_pred = 29, &
+                                 f_alpha = 18, f_vsig = 19, f_density_sph = 20, &
+                                 f_dpot_dt = 21, f_dlnlorentz_dt = 22, f_acc_sph = 23, f_acc_grav = 24, &
+                                 f_acc_force = 25, f_vhalf = 26, f_vpred = 27, f_uhalf = 28, f_density_pred = 29, &
                                  f_active = 30, f_divv_start = 31, f_vflow = 32
    integer, parameter, public :: n_particle_fields = 32
 
@@ -97,21 +104,22 @@ module particle_fields
               store_real, family_sph, out_checkpoint), &
       field_t('alpha', 'SPH_Alpha', '', 'artificial viscosity parameter', &
               store_real, family_sph, out_checkpoint), &
-      field_t('balsara', 'SPH_Balsara', '', 'Balsara limiter factor', &
-              store_real, family_sph, out_checkpoint, 1.0_dp), &
       field_t('vsig', 'SPH_Vsig', 'code velocity', 'signal velocity', &
               store_real, family_sph, out_checkpoint), &
       field_t('density_sph', 'SPH_DensitySPH', dens_unit, 'SPH (coordinate) density D = sqrt(-g) Gamma rho', &
               store_real, family_sph, out_checkpoint), &
       field_t('dpot_dt', 'SPH_DpotDt', 'code velocity^2 / code time', &
               'd Phi/dt along the particle (backward difference)', &
-              store_real, family_sph, out_checkpoint), &
+              store_real, family_sph, out_checkpoint, need=need_relativistic), &
       field_t('dlnlorentz_dt', 'SPH_DlnLorentzDt', rate_unit, 'd ln Gamma / dt (backward difference)', &
-              store_real, family_sph, out_checkpoint), &
+              store_real, family_sph, out_checkpoint, need=need_relativistic), &
       field_t('acc_sph', 'SPH_AccSPH', acc_unit, 'SPH pressure + viscous acceleration (-grad P / D)', &
-              store_vec, family_sph, out_checkpoint), &
+              store_vec, family_sph, out_checkpoint, need=need_relativistic), &
       field_t('acc_grav', 'SPH_AccGrav', acc_unit, 'self-gravity acceleration', &
-              store_vec, family_sph, out_checkpoint), &
+              store_vec, family_sph, out_checkpoint, need=need_relativistic), &
+      field_t('acc_force', 'SPH_AccForce', acc_unit, &
+              'SPH pressure + viscous + self-gravity acceleration (scenes that are not relativistic)', &
+              store_vec, family_sph, out_checkpoint, need=need_newtonian), &
       field_t('vhalf', '', vel_unit, 'drift velocity of the step (after the opening kick; hole substeps: chord)', &
               store_vec, family_sph, out_none), &
       field_t('vpred', '', vel_unit, 'velocity predicted to the current time', &
@@ -125,9 +133,9 @@ module particle_fields
       field_t('divv_start', '', rate_unit, 'div v before the density solve of the current substep', &
               store_real, family_sph, out_none), &
       field_t('vflow', '', vel_unit, 'velocity at the step end after the hole substeps, before the closing kick', &
-              store_vec, family_sph, out_none)]
+              store_vec, family_sph, out_none, need=need_split)]
 
-   public :: field_bytes, table_bytes
+   public :: field_bytes, table_bytes, particle_field_needed
 
 contains
 
@@ -150,15 +158,35 @@ contains
    end function field_bytes
 
    !> bytes per particle of every field of the table that is stored (with sph: the SPH
-   !! family too, and not the fields it derives)
-   pure function table_bytes(sph) result(bytes)
-      logical, intent(in) :: sph
+   !! family too, and not the fields it derives; split, relativistic: the features of the
+   !! scene, particle_fields_needed)
+   pure function table_bytes(sph, split, relativistic) result(bytes)
+      logical, intent(in) :: sph, split, relativistic
       integer :: bytes, f
       bytes = 0
       do f = 1, n_particle_fields
-         if (sph .and. particle_field_table(f)%sph_derived) cycle
-         if (particle_field_table(f)%family == family_base .or. sph) bytes = bytes + field_bytes(f)
+         if (particle_field_table(f)%family == family_base) then
+            bytes = bytes + field_bytes(f)
+         else if (sph .and. .not. particle_field_table(f)%sph_derived) then
+            if (particle_field_needed(f, split, relativistic)) bytes = bytes + field_bytes(f)
+         end if
       end do
    end function table_bytes
+
+   !> whether a scene with these features needs SPH field f (particle_field_table need)
+   pure logical function particle_field_needed(f, split, relativistic) result(needed)
+      integer, intent(in) :: f
+      logical, intent(in) :: split, relativistic
+      select case (particle_field_table(f)%need)
+      case (need_split)
+         needed = split
+      case (need_relativistic)
+         needed = relativistic
+      case (need_newtonian)
+         needed = .not. relativistic
+      case default
+         needed = .true.
+      end select
+   end function particle_field_needed
 
 end module particle_fields

@@ -40,6 +40,11 @@ module particles
       !! an interval of another length first converts the levels (sph_evolve.f90)
       real(dp) :: level_interval = 0.0_dp
       logical, allocatable :: remove(:)         !< flagged for removal at the next sync point
+      !> the features of the scene that decide which SPH fields are stored
+      !! (particles_allocate_sph; particle_fields.f90 need_*): steps split around the
+      !! hole's flow, relativistic. Both .true. until a scene says otherwise (bindings)
+      logical :: split_steps = .true.
+      logical :: relativistic = .true.
       ! SPH scenes only (particles_allocate_sph)
       real(dp), allocatable :: vhalf(:, :)      !< (3, n) drift velocity of the step (see sph_evolve.f90)
       !> (3, n) with hole substeps: the velocity at the step end from the hole's flow, before
@@ -48,6 +53,9 @@ module particles
       real(dp), allocatable :: vpred(:, :)      !< (3, n) velocity predicted to the current time
       real(dp), allocatable :: acc_sph(:, :)    !< (3, n) SPH pressure + viscous acceleration (-grad P / D)
       real(dp), allocatable :: acc_grav(:, :)   !< (3, n) self-gravity acceleration
+      !> (3, n) scenes that are not relativistic: acc_sph + acc_grav, kept as one sum
+      !! (neither is stored there; particle_fields.f90 need_newtonian)
+      real(dp), allocatable :: acc_force(:, :)
       real(dp), allocatable :: uhalf(:)         !< u after the opening half kick
       real(dp), allocatable :: dudt(:)          !< du/dt (coordinate time)
       real(dp), allocatable :: omega(:)         !< grad-h factor
@@ -55,7 +63,6 @@ module particles
       real(dp), allocatable :: curlv(:)         !< |curl v|
       real(dp), allocatable :: zeta(:)          !< softening-gradient term of self-gravity (Price & Monaghan 2007)
       real(dp), allocatable :: alpha(:)         !< artificial viscosity parameter
-      real(dp), allocatable :: balsara(:)       !< Balsara limiter factor
       real(dp), allocatable :: vsig(:)          !< signal velocity
       real(dp), allocatable :: density_sph(:)   !< SPH (coordinate) density D = sqrt(-g) Gamma rho
       real(dp), allocatable :: density_pred(:)  !< D predicted to the current time (inactive: from div v)
@@ -77,14 +84,18 @@ module particles
       logical, pointer :: flag(:) => null()
    end type field_ref_t
 
+   !> particles_field's n that releases the field
+   integer, parameter :: release_field = -1
+
    public :: particles_allocate, particles_allocate_sph, particles_compact, particles_bytes_per_particle
    public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family, particles_derive
 
 contains
 
    !> ref points at field f of parts (particle_fields.f90 index); with n present the
-   !! field is first (re)allocated to n particles and set to its initial value. The one
-   !! place that maps the table's rows to the components of particles_t.
+   !! field is first (re)allocated to n particles and set to its initial value (n =
+   !! release_field: released, ref stays null). The one place that maps the table's rows
+   !! to the components of particles_t.
    subroutine particles_field(parts, f, ref, n)
       type(particles_t), intent(inout), target :: parts
       integer, intent(in) :: f
@@ -107,6 +118,7 @@ contains
       case (f_vpred); call bind_vec(parts%vpred, ref, f, n)
       case (f_acc_sph); call bind_vec(parts%acc_sph, ref, f, n)
       case (f_acc_grav); call bind_vec(parts%acc_grav, ref, f, n)
+      case (f_acc_force); call bind_vec(parts%acc_force, ref, f, n)
       case (f_uhalf); call bind_real(parts%uhalf, ref, f, n)
       case (f_dudt); call bind_real(parts%dudt, ref, f, n)
       case (f_omega); call bind_real(parts%omega, ref, f, n)
@@ -114,7 +126,6 @@ contains
       case (f_curlv); call bind_real(parts%curlv, ref, f, n)
       case (f_zeta); call bind_real(parts%zeta, ref, f, n)
       case (f_alpha); call bind_real(parts%alpha, ref, f, n)
-      case (f_balsara); call bind_real(parts%balsara, ref, f, n)
       case (f_vsig); call bind_real(parts%vsig, ref, f, n)
       case (f_density_sph); call bind_real(parts%density_sph, ref, f, n)
       case (f_density_pred); call bind_real(parts%density_pred, ref, f, n)
@@ -133,6 +144,7 @@ contains
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
+         if (n == release_field) return
          allocate (a(3, n), source=particle_field_table(f)%initial)
       end if
       if (allocated(a)) ref%vec => a
@@ -145,6 +157,7 @@ contains
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
+         if (n == release_field) return
          allocate (a(n), source=particle_field_table(f)%initial)
       end if
       if (allocated(a)) ref%real => a
@@ -157,6 +170,7 @@ contains
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
+         if (n == release_field) return
          allocate (a(n), source=int(particle_field_table(f)%initial, i8))
       end if
       if (allocated(a)) ref%i8 => a
@@ -169,6 +183,7 @@ contains
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
+         if (n == release_field) return
          allocate (a(n), source=int(particle_field_table(f)%initial))
       end if
       if (allocated(a)) ref%int => a
@@ -181,6 +196,7 @@ contains
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
+         if (n == release_field) return
          allocate (a(n), source=particle_field_table(f)%initial /= 0.0_dp)
       end if
       if (allocated(a)) ref%flag => a
@@ -194,11 +210,25 @@ contains
       call allocate_family(parts, family_base, n)
    end subroutine particles_allocate
 
-   !> the SPH fields, next to those of particles_allocate; the fields they derive
-   !! (particle_fields.f90 sph_derived) are released
-   subroutine particles_allocate_sph(parts)
+   !> the SPH fields, next to those of particles_allocate, for the scene's features
+   !! (split_steps, relativistic: particles_t; absent, those already recorded in parts):
+   !! the fields the features do not need (particle_fields.f90 need_*) and the fields the
+   !! SPH fields derive (sph_derived) are released
+   subroutine particles_allocate_sph(parts, split_steps, relativistic)
       type(particles_t), intent(inout) :: parts
-      call allocate_family(parts, family_sph, parts%n)
+      logical, intent(in), optional :: split_steps, relativistic
+      type(field_ref_t) :: ref
+      integer :: f
+      if (present(split_steps)) parts%split_steps = split_steps
+      if (present(relativistic)) parts%relativistic = relativistic
+      do f = 1, n_particle_fields
+         if (particle_field_table(f)%family /= family_sph) cycle
+         if (particle_field_needed(f, parts%split_steps, parts%relativistic)) then
+            call particles_field(parts, f, ref, parts%n)
+         else
+            call particles_field(parts, f, ref, release_field)
+         end if
+      end do
       if (allocated(parts%rho)) deallocate (parts%rho)
    end subroutine particles_allocate_sph
 
@@ -247,11 +277,12 @@ contains
       type(particles_t), intent(inout) :: parts
       integer :: bytes
       integer :: f
-      logical :: has(2)
-      has = [particles_has_family(parts, family_base), particles_has_family(parts, family_sph)]
+      type(field_ref_t) :: ref
       bytes = 0
       do f = 1, n_particle_fields
-         if (has(particle_field_table(f)%family)) bytes = bytes + field_bytes(f)
+         call particles_field(parts, f, ref)
+         if (associated(ref%real) .or. associated(ref%vec) .or. associated(ref%i8) .or. &
+             associated(ref%int) .or. associated(ref%flag)) bytes = bytes + field_bytes(f)
       end do
    end function particles_bytes_per_particle
 

@@ -9,7 +9,7 @@ module bind_accretion
    use spacetime, only: spacetime_t, spacetime_create_by_index
    use particles, only: particles_t, particles_allocate, particles_allocate_sph, particles_sort_by_id, particles_derive
    use particle_fields, only: f_rho
-   use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, wanted_dt, force_covector, plunging_orbit
+   use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, wanted_dt, force_covector, plunging_orbit, split_steps
    use accretion, only: accretion_record_t, accretion_radius
    use hydro, only: viscosity_cullen_dehnen
    use tree, only: tree_t
@@ -101,6 +101,7 @@ contains
       parts%dlnlorentz_dt = dlnlorentz_dt
       parts%acc_sph = acc_sph
       parts%acc_grav = acc_grav
+      parts%acc_force = acc_sph + acc_grav   ! the form scenes that are not relativistic store
       parts%dpot_dt = dpot_dt
       do j = 1, m
          call force_covector(cfg, parts, j, force(:, j))
@@ -143,7 +144,7 @@ contains
       cfg%integrator%hole_substeps = hole_substeps /= 0
       cfg%hydro%alpha_min = alpha_min
       call particles_allocate(parts, n)
-      call particles_allocate_sph(parts)
+      call particles_allocate_sph(parts, split_steps(cfg), cfg%relativistic)
       parts%pos = pos
       parts%vel = vel
       parts%mass = mass

@@ -26,7 +26,7 @@ module bind_sph
    private
    public :: sph_density, tree_neighbour_lists, gravity_tree_eval, gravity_direct_eval
    public :: hydro_eval, hydro_lorentz_eval, viscosity_switch_eval, cullen_dehnen_eval, balsara_eval
-   public :: kernel_eval, sph_step_eval
+   public :: kernel_eval, sph_step_eval, sph_step_force_sum
    public :: tree_order_eval, particle_field_count, particle_field_info, checkpoint_copy
 
 contains
@@ -272,7 +272,9 @@ contains
    !! call of the particle now at k, and every output is in that order. acc_sph: pressure
    !! + viscosity. seconds(5): the engine's own timers (timing.f90) for tree, density,
    !! hydro, gravity, and the whole call; tree_bytes: memory held by the tree.
-   !! ierr: 0, or 1 when evaluate_forces fails.
+   !! ierr: 0, or 1 when evaluate_forces fails. The particles are stored as a relativistic
+   !! scene stores them (particle_fields.f90 need_relativistic: SPH and self-gravity
+   !! apart; with Gamma = 1 nothing else differs); sph_step_force_sum is the other layout.
    subroutine sph_step_eval(n, pos, vel, mass, u, alpha, gamma, theta, h, rho, omega, acc_sph, acc_grav, pot, &
                             dudt, vsig, order, seconds, tree_bytes, ierr)
       integer(c_int), intent(in) :: n
@@ -295,8 +297,9 @@ contains
       order = 0
       cfg%gamma = gamma
       cfg%gravity%theta_open = theta
+      cfg%relativistic = .true.
       call particles_allocate(parts, n)
-      call particles_allocate_sph(parts)
+      call particles_allocate_sph(parts, split_steps=.false., relativistic=.true.)
       parts%pos = pos
       parts%vel = vel
       parts%mass = mass
@@ -330,6 +333,41 @@ contains
       vsig = parts%vsig
    end subroutine sph_step_eval
 
+   !> sph_step_eval's evaluation with the particles stored as a scene that is not
+   !! relativistic stores them: SPH and self-gravity as one sum, acc_force, which is
+   !! returned with order (as sph_step_eval's); ierr as there
+   subroutine sph_step_force_sum(n, pos, vel, mass, u, alpha, gamma, theta, h, acc_force, order, ierr)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: pos(3, n), vel(3, n), mass(n), u(n), alpha(n), gamma, theta, h(n)
+      real(c_double), intent(out) :: acc_force(3, n)
+      integer(c_int), intent(out) :: order(n), ierr
+      type(tree_t) :: t
+      type(particles_t) :: parts
+      type(sph_config_t) :: cfg
+      type(timing_t) :: timer
+      character(len=256) :: msg
+      integer :: e, k
+      acc_force = 0.0_c_double
+      order = 0
+      cfg%gamma = gamma
+      cfg%gravity%theta_open = theta
+      call particles_allocate(parts, n)
+      call particles_allocate_sph(parts, split_steps=.false., relativistic=.false.)
+      parts%pos = pos
+      parts%vel = vel
+      parts%mass = mass
+      parts%u = u
+      parts%alpha = alpha
+      parts%h = max(h, 0.0_c_double)
+      parts%id = [(int(k, i8), k=1, n)]
+      parts%vpred = vel
+      parts%active = .true.
+      call evaluate_forces(cfg, parts, t, timer, .true., 0.0_c_double, e, msg)
+      ierr = merge(1, 0, e /= 0)
+      order = int(parts%id)
+      acc_force = parts%acc_force
+   end subroutine sph_step_force_sum
+
    !> the tree's particle order: order(k) = caller index (1-based) of tree slot k.
    !! Permuting the caller's arrays by it makes their accesses in the walks sequential.
    subroutine tree_order_eval(n, pos, order, ierr)
@@ -354,15 +392,16 @@ contains
    !! never written), units, description, storage (1 real, 2 real (3,n), 3 int64,
    !! 4 int32, 5 logical), family (1 every scene, 2 SPH), output (0 none, 1 snapshot,
    !! 2 snapshot with gas, 3 checkpoint), bytes per particle in memory in an SPH scene
-   !! (0 for a field it derives, particle_fields.f90 sph_derived); ierr = 1 when f is out
-   !! of range
-   subroutine particle_field_info(f, name, dataset, units, description, storage, family, output, bytes, ierr)
+   !! (0 for a field it derives, particle_fields.f90 sph_derived), need (the SPH scenes
+   !! that store it: 0 all, 1 split steps, 2 relativistic, 3 not relativistic); ierr = 1
+   !! when f is out of range
+   subroutine particle_field_info(f, name, dataset, units, description, storage, family, output, bytes, need, ierr)
       integer(c_int), intent(in) :: f
       character(len=16), intent(out) :: name
       character(len=24), intent(out) :: dataset
       character(len=48), intent(out) :: units
       character(len=96), intent(out) :: description
-      integer(c_int), intent(out) :: storage, family, output, bytes, ierr
+      integer(c_int), intent(out) :: storage, family, output, bytes, need, ierr
       name = ''
       dataset = ''
       units = ''
@@ -371,6 +410,7 @@ contains
       family = 0
       output = 0
       bytes = 0
+      need = 0
       ierr = 1
       if (f < 1 .or. f > n_particle_fields) return
       ierr = 0
@@ -382,6 +422,7 @@ contains
       family = particle_field_table(f)%family
       output = particle_field_table(f)%output
       bytes = merge(0, field_bytes(f), particle_field_table(f)%sph_derived)
+      need = particle_field_table(f)%need
    end subroutine particle_field_info
 
    !> read the latest checkpoint of directory src (checkpoint_read) and write it again
@@ -399,7 +440,7 @@ contains
       character(len=:), allocatable :: options_text
       integer :: e
       integer, parameter :: keep_all = huge(1)
-      call checkpoint_read(src, '', parts, record, state, options_text, e, msg)
+      call checkpoint_read(src, '', parts, record, state, options_text, e, msg, layout_from_file=.true.)
       if (e == 0) call checkpoint_write(dst, header, parts, record, state, options_text, keep_all, e, msg)
       ierr = e
    end subroutine checkpoint_copy

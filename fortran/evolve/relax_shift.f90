@@ -29,7 +29,7 @@ module relax_shift
    use kinds, only: dp
    use particles, only: particles_t
    use tree, only: tree_t
-   use sph_evolve, only: sph_config_t, evaluate_forces
+   use sph_evolve, only: sph_config_t, evaluate_forces, force_acceleration
    use eos, only: eos_sound_speed
    use timing
    use signals, only: signal_received
@@ -130,7 +130,7 @@ contains
       !$omp parallel do schedule(static) private(dt, tau, amag, cs) reduction(min:dt_global) &
       !$omp reduction(+:sum_m, sum_m2)
       do k = 1, n
-         parts%acc(:, k) = parts%acc_sph(:, k) + parts%acc_grav(:, k)
+         parts%acc(:, k) = force_acceleration(cfg, parts, k)
          amag = norm2(parts%acc(:, k))
          cs = eos_sound_speed(cfg%gamma, parts%u(k))
          dt = huge(1.0_dp)

@@ -46,7 +46,7 @@ module sph_evolve
    use tree, only: tree_t, tree_nodes_t, tree_build, tree_refresh, tree_walk, tree_nodes_near, tree_size, &
                    tree_take_order, tree_leaf_count, tree_leaf_info
    use density, only: density_solve, density_tol_default, density_err_unconverged
-   use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, alpha_min_default, alpha_max_default, &
+   use hydro, only: hydro_forces, viscosity_switch_rate, alpha_min_default, alpha_max_default, &
                     alpha_decay_default, cullen_dehnen_alpha, viscosity_cullen_dehnen, viscosity_alpha_max
    use gravity, only: gravity_tree
    use gravity_options, only: gravity_options_t
@@ -105,6 +105,7 @@ module sph_evolve
    integer, parameter, public :: sph_ok = 0, sph_failed = 3
 
    public :: sph_initialise, sph_advance_interval, evaluate_forces, wanted_dt, force_covector, plunging_orbit
+   public :: split_steps, force_acceleration
 
 contains
 
@@ -574,7 +575,7 @@ contains
             end if
          end if
       else
-         a_new = parts%acc_sph(:, k) + parts%acc_grav(:, k)
+         a_new = force_acceleration(cfg, parts, k)
          v_new = (parts%vhalf(:, k) + 0.5_dp*dt*a_new)/(1.0_dp + 0.5_dp*dt*cfg%damping)
          a_new = a_new - cfg%damping*v_new
          lorentz_new = 1.0_dp
@@ -733,7 +734,7 @@ contains
       real(dp) :: v(3)
       if (.not. cfg%relativistic) then
          force(0) = 0.0_dp
-         force(1:3) = -(parts%acc_sph(:, k) + parts%acc_grav(:, k))
+         force(1:3) = -force_acceleration(cfg, parts, k)
          return
       end if
       lorentz = parts%lorentz(k)
@@ -760,10 +761,25 @@ contains
          call force_covector(cfg, parts, k, force)
          call cfg%st%acceleration(parts%pos(:, k), v, force, acc, lorentz)
       else
-         acc = parts%acc_sph(:, k) + parts%acc_grav(:, k) - cfg%damping*v
+         acc = force_acceleration(cfg, parts, k) - cfg%damping*v
          lorentz = 1.0_dp
       end if
    end subroutine total_acceleration
+
+   !> the acceleration of particle k's forces, SPH (pressure, viscosity) and self-gravity:
+   !! stored as its two parts in relativistic scenes (the force covector weighs them
+   !! differently), as their sum elsewhere (particles.f90 acc_force)
+   pure function force_acceleration(cfg, parts, k) result(acc)
+      type(sph_config_t), intent(in) :: cfg
+      type(particles_t), intent(in) :: parts
+      integer, intent(in) :: k
+      real(dp) :: acc(3)
+      if (cfg%relativistic) then
+         acc = parts%acc_sph(:, k) + parts%acc_grav(:, k)
+      else
+         acc = parts%acc_force(:, k)
+      end if
+   end function force_acceleration
 
    !> the step particle k asks for (Courant, force, orbital, light cone, damping)
    pure function wanted_dt(cfg, parts, k) result(dt)
@@ -777,7 +793,7 @@ contains
       ! the hole's pull is nearly uniform over a kernel and is resolved by the orbital
       ! criterion below, as Phantom's external forces (docs/decisions/timestep-criteria.md)
       if (cfg%has_bh) then
-         amag = norm2(parts%acc_sph(:, k) + parts%acc_grav(:, k))
+         amag = norm2(force_acceleration(cfg, parts, k))
       else
          amag = norm2(parts%acc(:, k))
       end if
@@ -858,18 +874,33 @@ contains
 
       call timer_start(timer, part_gravity)
       if (cfg%gravity%self_gravity) then
-         parts%dpot_dt(1:n) = merge(parts%pot(1:n), parts%dpot_dt(1:n), parts%active(1:n))   ! old Phi
+         ! old Phi of the active particles, for d Phi/dt (relativistic scenes)
+         if (cfg%relativistic) parts%dpot_dt(1:n) = merge(parts%pot(1:n), parts%dpot_dt(1:n), parts%active(1:n))
          ! near pairs as point masses: hydro_forces below completes their softening
-         ! (gravity.f90, docs/decisions/gravity-softening-in-hydro.md)
-         call gravity_tree(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%active(1:n), &
-                           cfg%gravity%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr, &
-                           near_newtonian=.true.)
+         ! (gravity.f90, docs/decisions/gravity-softening-in-hydro.md); scenes that are not
+         ! relativistic keep SPH and self-gravity as one sum (acc_force)
+         if (cfg%relativistic) then
+            call gravity_tree(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%active(1:n), &
+                              cfg%gravity%theta_open, parts%acc_grav(:, 1:n), parts%pot(1:n), ierr, &
+                              near_newtonian=.true.)
+         else
+            call gravity_tree(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%active(1:n), &
+                              cfg%gravity%theta_open, parts%acc_force(:, 1:n), parts%pot(1:n), ierr, &
+                              near_newtonian=.true.)
+         end if
          if (ierr /= 0) then
             msg = 'gravity: invalid input'
             return
          end if
-      else
+      else if (cfg%relativistic) then
          parts%acc_grav(:, 1:n) = 0.0_dp
+      else
+         ! hydro adds to the active particles' sums; the others keep theirs
+         !$omp parallel do schedule(static)
+         do k = 1, n
+            if (parts%active(k)) parts%acc_force(:, k) = 0.0_dp
+         end do
+         !$omp end parallel do
       end if
       call timer_stop(timer, part_gravity)
 
@@ -883,29 +914,42 @@ contains
       end if
 
       call timer_start(timer, part_hydro)
-      call balsara_factor(n, parts%h(1:n), parts%u(1:n), parts%divv(1:n), parts%curlv(1:n), cfg%gamma, &
-                          parts%balsara(1:n))
       !$omp parallel do schedule(static)
       do k = 1, n
          if (parts%active(k) .or. tick_dt == 0.0_dp) parts%density_pred(k) = parts%density_sph(k)
       end do
       !$omp end parallel do
-      if (cfg%gravity%self_gravity) then
-         ! with the softening of the near pairs and the softening-gradient term of
-         ! self-gravity added to acc_grav and pot; the SPH sums use D, so the pressure takes
-         ! u / Gamma (P = (gamma - 1) rho u, rho = D / Gamma), the sound speed u
+      ! the Balsara factor is formed in hydro from div v and |curl v| (not stored); the SPH
+      ! sums use D, so the pressure takes u / Gamma (P = (gamma - 1) rho u, rho = D /
+      ! Gamma), the sound speed u; with self-gravity, the softening of the near pairs and
+      ! the softening-gradient term are added to the gravity and the potential
+      if (cfg%relativistic .and. cfg%gravity%self_gravity) then
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
-                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
-                           parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
-                           parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), parts%alpha(1:n), &
+                           active=parts%active(1:n), gamma=cfg%gamma, &
+                           acc_sph=parts%acc_sph(:, 1:n), dudt=parts%dudt(1:n), vsig=parts%vsig(1:n), ierr=ierr, &
                            zeta=parts%zeta(1:n), acc_gravity_gradh=parts%acc_grav(:, 1:n), &
-                           lorentz=parts%lorentz(1:n), pot_gravity=parts%pot(1:n))
+                           lorentz=parts%lorentz(1:n), pot_gravity=parts%pot(1:n), &
+                           divv=parts%divv(1:n), curlv=parts%curlv(1:n))
+      else if (cfg%relativistic) then
+         call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), parts%alpha(1:n), &
+                           active=parts%active(1:n), gamma=cfg%gamma, &
+                           acc_sph=parts%acc_sph(:, 1:n), dudt=parts%dudt(1:n), vsig=parts%vsig(1:n), ierr=ierr, &
+                           lorentz=parts%lorentz(1:n), divv=parts%divv(1:n), curlv=parts%curlv(1:n))
+      else if (cfg%gravity%self_gravity) then
+         call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), parts%alpha(1:n), &
+                           active=parts%active(1:n), gamma=cfg%gamma, &
+                           acc_sph=parts%acc_force(:, 1:n), dudt=parts%dudt(1:n), vsig=parts%vsig(1:n), ierr=ierr, &
+                           zeta=parts%zeta(1:n), lorentz=parts%lorentz(1:n), pot_gravity=parts%pot(1:n), &
+                           divv=parts%divv(1:n), curlv=parts%curlv(1:n), summed=.true.)
       else
          call hydro_forces(t, n, parts%pos(:, 1:n), parts%mass(1:n), parts%h(1:n), parts%vpred(:, 1:n), &
-                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), &
-                           parts%alpha(1:n), parts%balsara(1:n), parts%active(1:n), cfg%gamma, &
-                           parts%acc_sph(:, 1:n), parts%dudt(1:n), parts%vsig(1:n), ierr, &
-                           lorentz=parts%lorentz(1:n))
+                           parts%density_pred(1:n), parts%u(1:n), parts%omega(1:n), parts%alpha(1:n), &
+                           active=parts%active(1:n), gamma=cfg%gamma, &
+                           acc_sph=parts%acc_force(:, 1:n), dudt=parts%dudt(1:n), vsig=parts%vsig(1:n), ierr=ierr, &
+                           lorentz=parts%lorentz(1:n), divv=parts%divv(1:n), curlv=parts%curlv(1:n), summed=.true.)
       end if
       call timer_stop(timer, part_hydro)
       if (ierr /= 0) then
@@ -913,7 +957,7 @@ contains
          return
       end if
 
-      if (cfg%gravity%self_gravity) then
+      if (cfg%gravity%self_gravity .and. cfg%relativistic) then
          ! d Phi/dt from the complete potential (dpot_dt holds the old Phi of active particles)
          if (tick_dt == 0.0_dp) then
             where (parts%active(1:n)) parts%dpot_dt(1:n) = 0.0_dp

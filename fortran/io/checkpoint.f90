@@ -11,7 +11,8 @@
 module checkpoint
    use kinds, only: dp, i8
    use particles, only: particles_t, particles_allocate_sph, particles_has_family
-   use particle_fields, only: out_checkpoint, family_base, family_sph, particle_field_table, f_dudt
+   use particle_fields, only: out_checkpoint, family_base, family_sph, particle_field_table, f_dudt, f_acc_force, &
+                              f_acc_sph, f_acc_grav
    use accretion, only: accretion_record_t, accretion_append
    use snapshot, only: snapshot_header_t, snapshot_write, snapshot_read, fields_write, fields_read
    use io_hdf5
@@ -127,8 +128,10 @@ contains
    !> the state of a checkpoint of dir: the one named `from` (a file name in dir), or else
    !! the newest readable one (checkpoint_latest first, then the others from the newest
    !! down, each skip reported on stdout). options_text: the record it was written with.
-   !! ierr = 2 when there is none to read
-   subroutine checkpoint_read(dir, from, parts, record, state, options_text, ierr, msg)
+   !! ierr = 2 when there is none to read. The SPH fields read are those of the scene's
+   !! features recorded in parts (particles.f90 particles_allocate_sph); with
+   !! layout_from_file, those the checkpoint holds (a reader without a scene)
+   subroutine checkpoint_read(dir, from, parts, record, state, options_text, ierr, msg, layout_from_file)
       character(len=*), intent(in) :: dir, from
       type(particles_t), intent(inout), target :: parts
       type(accretion_record_t), intent(inout) :: record
@@ -136,15 +139,19 @@ contains
       character(len=:), allocatable, intent(out) :: options_text
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
+      logical, intent(in), optional :: layout_from_file
       character(len=256) :: latest
       character(len=:), allocatable :: names, first
       integer, allocatable :: indices(:)
       integer :: unit, status, k
+      logical :: from_file
 
+      from_file = .false.
+      if (present(layout_from_file)) from_file = layout_from_file
       msg = ''
       options_text = ''
       if (len_trim(from) > 0) then
-         call read_one(trim(dir)//'/'//trim(from), parts, record, state, options_text, ierr, msg)
+         call read_one(trim(dir)//'/'//trim(from), parts, record, state, options_text, from_file, ierr, msg)
          if (ierr /= 0) then
             ierr = 2
             msg = 'run.restart_from = '''//trim(from)//''': '//trim(msg)
@@ -163,13 +170,14 @@ contains
       ierr = 2
       msg = 'run.restart: no readable checkpoint in '//trim(dir)
       if (len(first) > 0) then
-         call read_one(trim(dir)//'/'//first, parts, record, state, options_text, ierr, msg)
+         call read_one(trim(dir)//'/'//first, parts, record, state, options_text, from_file, ierr, msg)
          if (ierr == 0) return
          write (*, '(a)') 'tdek: '//trim(msg)//'; trying the older checkpoints'
       end if
       do k = size(indices), 1, -1
          if (checkpoint_name(indices(k)) == first) cycle
-         call read_one(trim(dir)//'/'//checkpoint_name(indices(k)), parts, record, state, options_text, ierr, msg)
+         call read_one(trim(dir)//'/'//checkpoint_name(indices(k)), parts, record, state, options_text, from_file, &
+                       ierr, msg)
          if (ierr == 0) then
             write (*, '(a)') 'tdek: restarting from '//checkpoint_name(indices(k))
             return
@@ -181,12 +189,13 @@ contains
    end subroutine checkpoint_read
 
    !> one checkpoint file; ierr /= 0 with msg when it cannot be read completely
-   subroutine read_one(path, parts, record, state, options_text, ierr, msg)
+   subroutine read_one(path, parts, record, state, options_text, layout_from_file, ierr, msg)
       character(len=*), intent(in) :: path
       type(particles_t), intent(inout), target :: parts
       type(accretion_record_t), intent(inout) :: record
       type(run_state_t), intent(out) :: state
       character(len=:), allocatable, intent(inout) :: options_text
+      logical, intent(in) :: layout_from_file
       integer, intent(out) :: ierr
       character(len=*), intent(out) :: msg
       integer(hid_t) :: file_id, group
@@ -245,8 +254,22 @@ contains
          call fields_read(group, parts, out_checkpoint, family_base, .true., ierr)
          ! a checkpoint of an SPH scene holds its SPH fields (written together)
          if (h5_link_exists(group, trim(particle_field_table(f_dudt)%dataset))) then
-            call particles_allocate_sph(parts)
-            call fields_read(group, parts, out_checkpoint, family_sph, .true., ierr)
+            if (layout_from_file) then
+               ! the hole flow's field is not written (out_none); the two parts of the
+               ! SPH and self-gravity acceleration are those of a relativistic scene
+               call particles_allocate_sph(parts, .false., &
+                                           .not. h5_link_exists(group, trim(particle_field_table(f_acc_force)%dataset)))
+            else
+               call particles_allocate_sph(parts)
+            end if
+            if (allocated(parts%acc_force) .and. &
+                .not. h5_link_exists(group, trim(particle_field_table(f_acc_force)%dataset))) then
+               ! a checkpoint of an engine before 0.6.5 holds the two parts of the sum
+               call read_force_parts(group, parts, ierr)
+               call fields_read(group, parts, out_checkpoint, family_sph, .true., ierr, skip=[f_acc_force])
+            else
+               call fields_read(group, parts, out_checkpoint, family_sph, .true., ierr)
+            end if
          end if
       end if
       call h5_attr_read(group, 'NumAccreted', n_acc, status); ierr = max(ierr, abs(status))
@@ -274,6 +297,33 @@ contains
       call h5_close(file_id, status)
       if (ierr /= 0) msg = trim(path)//': unreadable or incomplete'
    end subroutine read_one
+
+   !> acc_force of parts from the SPH and self-gravity accelerations of an older
+   !! checkpoint's group (their sum, in the order the engine summed them); ierr > 0 when
+   !! either is missing or not (3, n)
+   subroutine read_force_parts(group, parts, ierr)
+      integer(hid_t), intent(in) :: group
+      type(particles_t), intent(inout) :: parts
+      integer, intent(inout) :: ierr
+      real(dp), allocatable :: acc_sph(:, :), acc_grav(:, :)
+      integer(hsize_t) :: dims(2)
+      integer :: rank, status, f, which
+      logical :: is_integer
+      allocate (acc_sph(3, parts%n), acc_grav(3, parts%n))
+      do which = 1, 2
+         f = merge(f_acc_sph, f_acc_grav, which == 1)
+         status = 1
+         if (h5_link_exists(group, trim(particle_field_table(f)%dataset))) &
+            call h5_dset_shape(group, trim(particle_field_table(f)%dataset), rank, dims, is_integer, status)
+         if (status == 0) then
+            if (rank /= 2 .or. dims(1) /= 3 .or. dims(2) /= parts%n .or. is_integer) status = 2
+         end if
+         if (status == 0 .and. which == 1) call h5_dset_read(group, trim(particle_field_table(f)%dataset), acc_sph, status)
+         if (status == 0 .and. which == 2) call h5_dset_read(group, trim(particle_field_table(f)%dataset), acc_grav, status)
+         ierr = max(ierr, abs(status))
+      end do
+      if (ierr == 0) parts%acc_force(:, 1:parts%n) = acc_sph + acc_grav
+   end subroutine read_force_parts
 
    !> checkpoint_NNNN.h5
    pure function checkpoint_name(index) result(name)

@@ -182,8 +182,18 @@ contains
    !> the engine's memory for the star of an SPH scene: the field table, the tree, scratch
    real(dp) function memory_estimate_bytes(p)
       type(params_t), intent(in) :: p
-      memory_estimate_bytes = real(p%star%n_particles, dp)*real(memory_sph_bytes_per_particle(), dp)
+      memory_estimate_bytes = real(p%star%n_particles, dp)*real(sph_bytes_per_particle(p), dp)
    end function memory_estimate_bytes
+
+   !> memory.f90's estimate per particle for the scene's features: the hole's flow splits
+   !! steps (scene tde with hole substeps), the spacetime is relativistic (not 'newtonian')
+   integer function sph_bytes_per_particle(p)
+      type(params_t), intent(in) :: p
+      logical :: has_bh
+      has_bh = p%run%scene == 'tde'
+      sph_bytes_per_particle = memory_sph_bytes_per_particle(has_bh .and. p%integrator%hole_substeps, &
+                                                             has_bh .and. p%blackhole%coords /= 'newtonian')
+   end function sph_bytes_per_particle
 
    !> print every resolved parameter with its unit, and the derived units
    subroutine params_write(unit, p)
@@ -197,7 +207,7 @@ contains
       write (lines(1), '("(1 ",a,") = ",es14.7," GM/c^3")') trim(p%run%t_unit), p%t_unit_code
       write (lines(2), '("(code length, time) = ",es14.7," cm, ",es14.7," s")') p%units%length_cm, p%units%time_s
       write (lines(3), '("(memory estimate) = ",f0.1," MB for the SPH star (",i0," B per particle)")') &
-         memory_estimate_bytes(p)/megabyte, memory_sph_bytes_per_particle()
+         memory_estimate_bytes(p)/megabyte, sph_bytes_per_particle(p)
       call options_write(reg, unit, [character(len=16) :: 'run', 'blackhole', 'star'], lines)
    end subroutine params_write
 

@@ -268,7 +268,7 @@ contains
    !! of parts (rows: their size). required: a missing or unreadable field sets ierr.
    !! Otherwise only fields marked absent_fails do, and a missing field takes its table
    !! rule (absent_initial: kept, absent_one: 1, absent_index: 1..n)
-   subroutine fields_read(loc, parts, output, family, required, ierr, bad)
+   subroutine fields_read(loc, parts, output, family, required, ierr, bad, skip)
       integer(hid_t), intent(in) :: loc
       type(particles_t), intent(inout), target :: parts
       integer, intent(in) :: output, family
@@ -277,6 +277,8 @@ contains
       !> the first dataset that is there but not of the table's shape and type, or that
       !! cannot be read, with what is wrong ('' if none)
       character(len=*), intent(out), optional :: bad
+      !> fields (particle_fields.f90 f_*) the caller reads itself
+      integer, intent(in), optional :: skip(:)
       type(field_ref_t) :: ref
       type(field_t) :: d
       integer :: f, status, k, rank
@@ -287,7 +289,13 @@ contains
       do f = 1, n_particle_fields
          d = particle_field_table(f)
          if (d%output /= output .or. d%family /= family) cycle
+         if (present(skip)) then
+            if (any(skip == f)) cycle
+         end if
          call particles_field(parts, f, ref)
+         ! a field the scene does not store (particle_fields.f90 need_*) is not read
+         if (.not. (associated(ref%vec) .or. associated(ref%real) .or. associated(ref%i8) .or. &
+                    associated(ref%int) .or. associated(ref%flag))) cycle
          status = 1
          if (h5_link_exists(loc, trim(d%dataset))) then
             call h5_dset_shape(loc, trim(d%dataset), rank, dims, is_integer, status)

@@ -25,7 +25,7 @@ module scene_sph
    use accretion, only: accretion_radius
    use snapshot, only: snapshot_header_t, snapshot_write, snapshot_read, snapshot_read_units, snapshot_has, &
                        particles_check
-   use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, sph_ok
+   use sph_evolve, only: sph_config_t, sph_initialise, sph_advance_interval, sph_ok, split_steps
    use relax_shift, only: shift_state_t, relax_shift_interval, relax_shift_measure
    use tree, only: tree_t
    use energy_freeze, only: freeze_state_t, freeze_measure_t, freeze_verdict_t, freeze_setup, specific_energy, &
@@ -177,8 +177,8 @@ contains
          if (ierr /= 0) return
       end select
       ! after the set-up, which reads the file's densities (polytropic_constant): the SPH
-      ! fields replace them (particle_fields.f90 sph_derived)
-      call particles_allocate_sph(parts)
+      ! fields replace them (particle_fields.f90 sph_derived), those the scene needs
+      call particles_allocate_sph(parts, split_steps(self%cfg), self%cfg%relativistic)
    end subroutine sph_prepare
 
    !> the two unit systems are one star's (mass and length equal to 1e-12)

@@ -104,14 +104,21 @@ contains
    !! (density_solve leaves them so). All inputs (n) or (3,n), in tree order: pos, mass,
    !! h, vel, rho (the density of the SPH sums), u (specific internal energy), omega
    !! (grad-h factor), alpha (viscosity parameter), balsara (limiter factor in [0,1]; 1
-   !! disables it). gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed
-   !! from u). acc_visc, pot_gravity (needs zeta and acc_gravity_gradh): see the module header.
+   !! disables it; or absent, with divv and curlv, to form it here: balsara_factor).
+   !! gamma: EOS index. lorentz: Gamma (pressure from u/Gamma, sound speed from u).
+   !! acc_visc, pot_gravity (needs zeta and acc_gravity_gradh or summed): see the module
+   !! header. summed (the engine's scenes that are not relativistic): acc_sph holds the
+   !! self-gravity of the active particles on entry, and the SPH acceleration (with zeta:
+   !! and the softening-gradient and softening terms) is added to it, in the order
+   !! (gravity + softening terms) + SPH, as acc_sph + acc_gravity_gradh would sum them.
    subroutine hydro_forces(t, n, pos, mass, h, vel, rho, u, omega, alpha, balsara, active, gamma, &
-                           acc_sph, dudt, vsig, ierr, acc_visc, zeta, acc_gravity_gradh, lorentz, pot_gravity)
+                           acc_sph, dudt, vsig, ierr, acc_visc, zeta, acc_gravity_gradh, lorentz, pot_gravity, &
+                           divv, curlv, summed)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
-      real(dp), intent(in) :: vel(3, n), rho(n), u(n), omega(n), alpha(n), balsara(n), gamma
+      real(dp), intent(in) :: vel(3, n), rho(n), u(n), omega(n), alpha(n), gamma
+      real(dp), intent(in), optional :: balsara(n)
       logical, intent(in) :: active(n)
       real(dp), intent(inout) :: acc_sph(3, n), dudt(n), vsig(n)
       integer, intent(out) :: ierr
@@ -120,23 +127,28 @@ contains
       real(dp), intent(inout), optional :: acc_gravity_gradh(3, n)
       real(dp), intent(in), optional :: lorentz(n)
       real(dp), intent(inout), optional :: pot_gravity(n)
+      real(dp), intent(in), optional :: divv(n), curlv(n)
+      logical, intent(in), optional :: summed
       real(dp), allocatable :: aux(:, :)
       type(tree_nodes_t) :: leaves
       integer, allocatable :: sub(:), nbk(:)
       real(dp), allocatable :: nbr2(:)
       integer :: k, il
-      logical :: with_zeta, with_lorentz, split
+      logical :: with_zeta, with_lorentz, split, sum_into
       ierr = 0
-      if (n /= tree_size(t) .or. .not. (gamma > 1.0_dp) .or. &
-          (present(pot_gravity) .and. .not. (present(zeta) .and. present(acc_gravity_gradh)))) then
+      sum_into = .false.
+      if (present(summed)) sum_into = summed
+      split = present(acc_visc)
+      with_zeta = present(zeta) .and. (present(acc_gravity_gradh) .or. sum_into)
+      if (n /= tree_size(t) .or. .not. (gamma > 1.0_dp) .or. (present(pot_gravity) .and. .not. with_zeta) .or. &
+          .not. (present(balsara) .or. (present(divv) .and. present(curlv))) .or. &
+          (sum_into .and. (split .or. present(acc_gravity_gradh)))) then
          ierr = hydro_err_input
          return
       end if
       ! per-particle factors of the pair terms: A = P/(Omega rho^2), c, alpha f,
       ! zeta/(2 Omega)
-      with_zeta = present(zeta) .and. present(acc_gravity_gradh)
       with_lorentz = present(lorentz)
-      split = present(acc_visc)
       allocate (aux(4, n))
       !$omp parallel do schedule(static)
       do k = 1, n
@@ -146,7 +158,11 @@ contains
             aux(1, k) = (gamma - 1.0_dp)*u(k)/(omega(k)*rho(k))
          end if
          aux(2, k) = eos_sound_speed(gamma, u(k))
-         aux(3, k) = alpha(k)*balsara(k)
+         if (present(balsara)) then
+            aux(3, k) = alpha(k)*balsara(k)
+         else
+            aux(3, k) = alpha(k)*balsara_value(h(k), u(k), divv(k), curlv(k), gamma)
+         end if
          aux(4, k) = 0.0_dp
          if (with_zeta) aux(4, k) = 0.5_dp*zeta(k)/omega(k)
       end do
@@ -156,7 +172,10 @@ contains
       !$omp do schedule(dynamic, 4)
       do il = 1, tree_leaf_count(t)
          ! arrays not asked for are stood in for by acc_sph: hydro_leaf does not touch them
-         if (with_zeta .and. split) then
+         if (sum_into) then
+            call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_sph, &
+                            split, acc_sph, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity, summed=.true.)
+         else if (with_zeta .and. split) then
             call hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, &
                             split, acc_gravity_gradh, with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_gravity)
          else if (with_zeta) then
@@ -178,9 +197,10 @@ contains
    !> acc_visc gets the viscous part only when split (else it is added to acc_sph), acc_gz
    !! the gravity softening-gradient term only when with_zeta (otherwise the caller passes
    !! any (3,n) array; it is not touched); pot_g: the softening of the tree's near pairs is
-   !! completed (module header; only with with_zeta)
+   !! completed (module header; only with with_zeta). summed: every term is added to
+   !! acc_sph (hydro_forces; acc_visc and acc_gz are not touched)
    subroutine hydro_leaf(t, il, n, pos, mass, h, vel, rho, active, aux, acc_sph, acc_visc, split, acc_gz, &
-                         with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_g)
+                         with_zeta, dudt, vsig, leaves, sub, nbk, nbr2, pot_g, summed)
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
@@ -195,6 +215,7 @@ contains
       integer, allocatable, intent(inout) :: nbk(:)
       real(dp), allocatable, intent(inout) :: nbr2(:)
       real(dp), intent(inout), optional :: pot_g(n)
+      logical, intent(in), optional :: summed
       integer :: a, ns, j, js, jn, nnb, k, first, last
       real(dp) :: xa(3), ha, va(3), aa, ca, ala, rhoa, rs, d(3), r2, r, rinv, hb
       real(dp) :: f, df, fa, fb, ex(3), w, fp, vs, pi_ab, fbar, ap(3), av(3), du, vmax
@@ -283,13 +304,19 @@ contains
                du = du + 0.5_dp*mass(k)*pi_ab*w*fbar
             end if
          end do
-         if (split) then
+         if (present(summed)) then
+            if (with_zeta) then
+               acc_sph(:, a) = (acc_sph(:, a) + ag) + (ap + av)
+            else
+               acc_sph(:, a) = acc_sph(:, a) + (ap + av)
+            end if
+         else if (split) then
             acc_sph(:, a) = ap
             acc_visc(:, a) = av
          else
             acc_sph(:, a) = ap + av
          end if
-         if (with_zeta) acc_gz(:, a) = acc_gz(:, a) + ag
+         if (with_zeta .and. .not. present(summed)) acc_gz(:, a) = acc_gz(:, a) + ag
          if (with_soft) pot_g(a) = pot_g(a) + pg
          dudt(a) = du
          vsig(a) = vmax
@@ -371,17 +398,23 @@ contains
       real(dp), intent(in) :: h(n), u(n), divv(n), curlv(n), gamma
       real(dp), intent(out) :: f(n)
       integer :: i
-      real(dp) :: den
-      !$omp parallel do schedule(static) private(den)
+      !$omp parallel do schedule(static)
       do i = 1, n
-         den = abs(divv(i)) + abs(curlv(i)) + balsara_eps*eos_sound_speed(gamma, u(i))/h(i)
-         if (den > 0.0_dp) then
-            f(i) = abs(divv(i))/den
-         else
-            f(i) = 0.0_dp
-         end if
+         f(i) = balsara_value(h(i), u(i), divv(i), curlv(i), gamma)
       end do
       !$omp end parallel do
    end subroutine balsara_factor
+
+   !> the Balsara factor of one particle (module header)
+   pure real(dp) function balsara_value(h, u, divv, curlv, gamma) result(f)
+      real(dp), intent(in) :: h, u, divv, curlv, gamma
+      real(dp) :: den
+      den = abs(divv) + abs(curlv) + balsara_eps*eos_sound_speed(gamma, u)/h
+      if (den > 0.0_dp) then
+         f = abs(divv)/den
+      else
+         f = 0.0_dp
+      end if
+   end function balsara_value
 
 end module hydro

@@ -42,7 +42,7 @@ __all__ = ["FIELDS", "engine_field_table", "engine_fields", "read_field_table", 
            "to_sarracen", "SARRACEN_COLUMNS", "yt_load"]
 
 # the engine table's codes (fortran/base/particle_fields.f90 store_* and out_*)
-_STORAGE = {1: ((), "f8"), 2: ((3,), "f8"), 3: ((), "i8"), 4: ((), "i4"), 5: ((), "bool")}
+_STORAGE = {1: ((), "f8"), 2: ((3,), "f8"), 3: ((), "i8"), 4: ((), "i4"), 5: ((), "bool"), 6: ((), "f4")}
 _OUTPUT = {0: "none", 1: "snapshot", 2: "snapshot_gas", 3: "checkpoint"}
 _FAMILY = {1: "base", 2: "sph"}
 _NEED = {0: "always", 1: "split", 2: "relativistic", 3: "newtonian"}

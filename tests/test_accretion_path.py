@@ -239,4 +239,6 @@ def test_force_covector_of_a_homologous_compression():
     adiabatic = force[:, 0] * omega_enthalpy - np.einsum("ij,ij->i", vel, f["acc_pressure"] + f["acc_visc"])
     expected = gamma * (gamma - 1.0) * u * (-d["divv"])
     assert np.all(expected > 0.0)
-    assert np.allclose(adiabatic, expected, rtol=1e-12, atol=0.0)
+    # div v and hydro's factor A = P/(Omega rho^2) are held in single precision (kinds.f90
+    # sp, docs/decisions/memory.md): the identity du/dt = -(P/rho) div v holds to their rounding
+    assert np.allclose(adiabatic, expected, rtol=3e-7, atol=0.0)

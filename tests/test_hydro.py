@@ -16,21 +16,29 @@ def dwdr(r, h):
     return df / (np.pi * h**4)
 
 
+def single(x):
+    """x rounded to single precision (kinds.f90 sp), as the engine holds the per-particle
+    factors of the pair terms and stores alpha and v_sig"""
+    return np.asarray(x).astype(np.float32).astype(np.float64)
+
+
 def brute_force(pos, vel, m, h, rho, u, omega, alpha, balsara):
-    """The equations of fortran/sph/hydro.f90's header, over all pairs."""
+    """The equations of fortran/sph/hydro.f90's header, over all pairs, with the
+    per-particle factors A, c and alpha f held in single precision as the engine holds
+    them (each is formed in double precision and rounded once)."""
     d = pos[:, None, :] - pos[None, :, :]
     r = np.linalg.norm(d, axis=2)
     np.fill_diagonal(r, 1e300)
     e = d / r[:, :, None]
     fa = dwdr(r, h[:, None])
     fb = dwdr(r, h[None, :])
-    A = (GAMMA - 1.0) * u / (omega * rho)
-    c = np.sqrt(GAMMA * (GAMMA - 1.0) * u)
+    A = single((GAMMA - 1.0) * u / (single(omega) * rho))
+    c = single(np.sqrt(GAMMA * (GAMMA - 1.0) * u))
     w = np.einsum("abk,abk->ab", vel[:, None, :] - vel[None, :, :], e)
     acc_p = -np.einsum("ab,abk->ak", m[None, :] * (A[:, None] * fa + A[None, :] * fb), e)
     dudt = A * np.sum(m[None, :] * w * fa, axis=1)
     vs = c[:, None] + c[None, :] - 3.0 * np.minimum(w, 0.0)
-    af = alpha * balsara
+    af = single(single(alpha) * balsara)
     pi = np.where(w < 0.0, -0.25 * (af[:, None] + af[None, :]) * vs * w
                   / (0.5 * (rho[:, None] + rho[None, :])), 0.0)
     fbar = 0.5 * (fa + fb)
@@ -38,7 +46,7 @@ def brute_force(pos, vel, m, h, rho, u, omega, alpha, balsara):
     dudt = dudt + 0.5 * np.sum(m[None, :] * pi * w * fbar, axis=1)
     inside = r < 2.0 * np.maximum(h[:, None], h[None, :])
     vs_dt = np.maximum(c[:, None], c[None, :]) - 2.0 * np.minimum(w, 0.0)
-    vsig = np.maximum(c, np.max(np.where(inside, vs_dt, 0.0), axis=1))
+    vsig = single(np.maximum(c, np.max(np.where(inside, vs_dt, 0.0), axis=1)))
     return acc_p, acc_v, dudt, vsig
 
 
@@ -158,7 +166,8 @@ def test_step_evaluation_equals_its_parts():
     vel = rng.normal(size=(n, 3)) * 0.2
     m = np.full(n, 1.0 / n)
     u = rng.uniform(0.1, 0.3, n)
-    alpha = rng.uniform(0.1, 1.0, n)
+    # alpha is stored in single precision (kinds.f90 sp): values it holds exactly
+    alpha = single(rng.uniform(0.1, 1.0, n))
     # Fortran-ordered copies, sorted in place by the call
     ps, vs, ms, us, als = (np.array(a.T if a.ndim == 2 else a, order="F")
                            for a in (pos, vel, m, u, alpha))

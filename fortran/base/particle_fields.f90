@@ -10,12 +10,15 @@
 !! A field that follows from the SPH fields (sph_derived) is not stored in SPH scenes: a
 !! case in particles_derive forms it for the writers.
 module particle_fields
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    implicit none
    private
 
-   !> storage of a field: real (n), real (3,n), integer(i8) (n), integer (n), logical (n)
-   integer, parameter, public :: store_real = 1, store_vec = 2, store_i8 = 3, store_int = 4, store_flag = 5
+   !> storage of a field: real (n), real (3,n), integer(i8) (n), integer (n), logical (n),
+   !! real(sp) (n) (kinds.f90: an auxiliary computed in double precision and stored in
+   !! single, docs/decisions/memory.md)
+   integer, parameter, public :: store_real = 1, store_vec = 2, store_i8 = 3, store_int = 4, store_flag = 5, &
+                                 store_real_sp = 6
    !> which allocation makes the field: every scene, or SPH scenes (particles_allocate_sph)
    integer, parameter, public :: family_base = 1, family_sph = 2
    !> where the field is written: nowhere, snapshots (every scene), snapshots with gas
@@ -93,19 +96,19 @@ module particle_fields
               store_flag, family_base, out_none), &
       field_t('zeta', 'SPH_Zeta', u_unit, &
               'softening-gradient term of self-gravity (Price & Monaghan 2007)', &
-              store_real, family_sph, out_checkpoint), &
+              store_real_sp, family_sph, out_checkpoint), &
       field_t('dudt', 'SPH_Dudt', 'code velocity^2 / code time', 'du/dt (coordinate time)', &
               store_real, family_sph, out_checkpoint), &
       field_t('omega', 'SPH_Omega', '', 'grad-h factor', &
-              store_real, family_sph, out_checkpoint, 1.0_dp), &
+              store_real_sp, family_sph, out_checkpoint, 1.0_dp), &
       field_t('divv', 'SPH_Divv', rate_unit, 'velocity divergence (= -dln D/dt)', &
-              store_real, family_sph, out_checkpoint), &
+              store_real_sp, family_sph, out_checkpoint), &
       field_t('curlv', 'SPH_Curlv', rate_unit, '|curl v|', &
-              store_real, family_sph, out_checkpoint), &
+              store_real_sp, family_sph, out_checkpoint), &
       field_t('alpha', 'SPH_Alpha', '', 'artificial viscosity parameter', &
-              store_real, family_sph, out_checkpoint), &
+              store_real_sp, family_sph, out_checkpoint), &
       field_t('vsig', 'SPH_Vsig', 'code velocity', 'signal velocity', &
-              store_real, family_sph, out_checkpoint), &
+              store_real_sp, family_sph, out_checkpoint), &
       field_t('density_sph', 'SPH_DensitySPH', dens_unit, 'SPH (coordinate) density D = sqrt(-g) Gamma rho', &
               store_real, family_sph, out_checkpoint), &
       field_t('dpot_dt', 'SPH_DpotDt', 'code velocity^2 / code time', &
@@ -131,7 +134,7 @@ module particle_fields
       field_t('active', '', '', 'ends its step at the current tick', &
               store_flag, family_sph, out_none), &
       field_t('divv_start', '', rate_unit, 'div v before the density solve of the current substep', &
-              store_real, family_sph, out_none), &
+              store_real_sp, family_sph, out_none), &
       field_t('vflow', '', vel_unit, 'velocity at the step end after the hole substeps, before the closing kick', &
               store_vec, family_sph, out_none, need=need_split)]
 
@@ -148,6 +151,8 @@ contains
          bytes = 3*storage_size(1.0_dp)/8
       case (store_real)
          bytes = storage_size(1.0_dp)/8
+      case (store_real_sp)
+         bytes = storage_size(1.0_sp)/8
       case (store_i8)
          bytes = storage_size(0_i8)/8
       case (store_int)

@@ -12,7 +12,7 @@
 !! initial value); allocation, permutation and compaction loop over it through
 !! particles_field, the one map from table rows to components.
 module particles
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    use sorting, only: sort_index, permute
    use particle_fields
    implicit none
@@ -58,12 +58,12 @@ module particles
       real(dp), allocatable :: acc_force(:, :)
       real(dp), allocatable :: uhalf(:)         !< u after the opening half kick
       real(dp), allocatable :: dudt(:)          !< du/dt (coordinate time)
-      real(dp), allocatable :: omega(:)         !< grad-h factor
-      real(dp), allocatable :: divv(:)          !< velocity divergence (= -dln D/dt)
-      real(dp), allocatable :: curlv(:)         !< |curl v|
-      real(dp), allocatable :: zeta(:)          !< softening-gradient term of self-gravity (Price & Monaghan 2007)
-      real(dp), allocatable :: alpha(:)         !< artificial viscosity parameter
-      real(dp), allocatable :: vsig(:)          !< signal velocity
+      real(sp), allocatable :: omega(:)         !< grad-h factor
+      real(sp), allocatable :: divv(:)          !< velocity divergence (= -dln D/dt)
+      real(sp), allocatable :: curlv(:)         !< |curl v|
+      real(sp), allocatable :: zeta(:)          !< softening-gradient term of self-gravity (Price & Monaghan 2007)
+      real(sp), allocatable :: alpha(:)         !< artificial viscosity parameter
+      real(sp), allocatable :: vsig(:)          !< signal velocity
       real(dp), allocatable :: density_sph(:)   !< SPH (coordinate) density D = sqrt(-g) Gamma rho
       real(dp), allocatable :: density_pred(:)  !< D predicted to the current time (inactive: from div v)
       real(dp), allocatable :: dpot_dt(:)       !< d Phi/dt along the particle (backward difference)
@@ -71,7 +71,7 @@ module particles
       logical, allocatable :: active(:)         !< ends its step at the current tick
       !> div v before the density solve of the current substep (for an active particle: at
       !! the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen switch
-      real(dp), allocatable :: divv_start(:)
+      real(sp), allocatable :: divv_start(:)
    end type particles_t
 
    !> a reference to one field's array (particles_field): the pointer of its storage
@@ -82,6 +82,7 @@ module particles
       integer(i8), pointer :: i8(:) => null()
       integer, pointer :: int(:) => null()
       logical, pointer :: flag(:) => null()
+      real(sp), pointer :: real_sp(:) => null()
    end type field_ref_t
 
    !> particles_field's n that releases the field
@@ -89,6 +90,7 @@ module particles
 
    public :: particles_allocate, particles_allocate_sph, particles_compact, particles_bytes_per_particle
    public :: particles_permute, particles_sort_by_id, particles_field, particles_has_family, particles_derive
+   public :: field_ref_allocated
 
 contains
 
@@ -121,21 +123,28 @@ contains
       case (f_acc_force); call bind_vec(parts%acc_force, ref, f, n)
       case (f_uhalf); call bind_real(parts%uhalf, ref, f, n)
       case (f_dudt); call bind_real(parts%dudt, ref, f, n)
-      case (f_omega); call bind_real(parts%omega, ref, f, n)
-      case (f_divv); call bind_real(parts%divv, ref, f, n)
-      case (f_curlv); call bind_real(parts%curlv, ref, f, n)
-      case (f_zeta); call bind_real(parts%zeta, ref, f, n)
-      case (f_alpha); call bind_real(parts%alpha, ref, f, n)
-      case (f_vsig); call bind_real(parts%vsig, ref, f, n)
+      case (f_omega); call bind_real_sp(parts%omega, ref, f, n)
+      case (f_divv); call bind_real_sp(parts%divv, ref, f, n)
+      case (f_curlv); call bind_real_sp(parts%curlv, ref, f, n)
+      case (f_zeta); call bind_real_sp(parts%zeta, ref, f, n)
+      case (f_alpha); call bind_real_sp(parts%alpha, ref, f, n)
+      case (f_vsig); call bind_real_sp(parts%vsig, ref, f, n)
       case (f_density_sph); call bind_real(parts%density_sph, ref, f, n)
       case (f_density_pred); call bind_real(parts%density_pred, ref, f, n)
       case (f_dpot_dt); call bind_real(parts%dpot_dt, ref, f, n)
       case (f_dlnlorentz_dt); call bind_real(parts%dlnlorentz_dt, ref, f, n)
       case (f_active); call bind_flag(parts%active, ref, f, n)
-      case (f_divv_start); call bind_real(parts%divv_start, ref, f, n)
+      case (f_divv_start); call bind_real_sp(parts%divv_start, ref, f, n)
       case (f_vflow); call bind_vec(parts%vflow, ref, f, n)
       end select
    end subroutine particles_field
+
+   !> whether ref (particles_field) points at an allocated field
+   pure logical function field_ref_allocated(ref) result(allocated_)
+      type(field_ref_t), intent(in) :: ref
+      allocated_ = associated(ref%real) .or. associated(ref%vec) .or. associated(ref%i8) .or. &
+                   associated(ref%int) .or. associated(ref%flag) .or. associated(ref%real_sp)
+   end function field_ref_allocated
 
    subroutine bind_vec(a, ref, f, n)
       real(dp), allocatable, target, intent(inout) :: a(:, :)
@@ -162,6 +171,19 @@ contains
       end if
       if (allocated(a)) ref%real => a
    end subroutine bind_real
+
+   subroutine bind_real_sp(a, ref, f, n)
+      real(sp), allocatable, target, intent(inout) :: a(:)
+      type(field_ref_t), intent(inout) :: ref
+      integer, intent(in) :: f
+      integer, intent(in), optional :: n
+      if (present(n)) then
+         if (allocated(a)) deallocate (a)
+         if (n == release_field) return
+         allocate (a(n), source=real(particle_field_table(f)%initial, sp))
+      end if
+      if (allocated(a)) ref%real_sp => a
+   end subroutine bind_real_sp
 
    subroutine bind_i8(a, ref, f, n)
       integer(i8), allocatable, target, intent(inout) :: a(:)
@@ -268,8 +290,7 @@ contains
       f = findloc(particle_field_table%family, family, dim=1)
       if (f == 0) return
       call particles_field(parts, f, ref)
-      has = associated(ref%real) .or. associated(ref%vec) .or. associated(ref%i8) .or. &
-            associated(ref%int) .or. associated(ref%flag)
+      has = field_ref_allocated(ref)
    end function particles_has_family
 
    !> bytes of particle storage per particle (for the memory report)
@@ -281,8 +302,7 @@ contains
       bytes = 0
       do f = 1, n_particle_fields
          call particles_field(parts, f, ref)
-         if (associated(ref%real) .or. associated(ref%vec) .or. associated(ref%i8) .or. &
-             associated(ref%int) .or. associated(ref%flag)) bytes = bytes + field_bytes(f)
+         if (field_ref_allocated(ref)) bytes = bytes + field_bytes(f)
       end do
    end function particles_bytes_per_particle
 
@@ -300,6 +320,7 @@ contains
          if (associated(ref%i8)) call permute(ref%i8(1:n), order)
          if (associated(ref%int)) call permute(ref%int(1:n), order)
          if (associated(ref%flag)) call permute(ref%flag(1:n), order)
+         if (associated(ref%real_sp)) call permute(ref%real_sp(1:n), order)
       end do
    end subroutine particles_permute
 
@@ -333,6 +354,7 @@ contains
             if (associated(ref%i8)) ref%i8(1:kept) = ref%i8(keep)
             if (associated(ref%int)) ref%int(1:kept) = ref%int(keep)
             if (associated(ref%flag)) ref%flag(1:kept) = ref%flag(keep)
+            if (associated(ref%real_sp)) ref%real_sp(1:kept) = ref%real_sp(keep)
          end do
       end if
       parts%n = kept

@@ -7,7 +7,7 @@
 !! scratch array of the size of a (the engine keeps its particle arrays in tree order,
 !! tree.f90, and sorts them back by ParticleID before writing them, particles.f90).
 module sorting
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    implicit none
    private
 
@@ -16,7 +16,7 @@ module sorting
    end interface sort_index
 
    interface permute
-      module procedure permute_real, permute_vec, permute_int, permute_i8, permute_logical
+      module procedure permute_real, permute_real_sp, permute_vec, permute_int, permute_i8, permute_logical
    end interface permute
 
    public :: sort_index, permute
@@ -103,6 +103,25 @@ contains
       end do
       !$omp end parallel do
    end subroutine permute_real
+
+   subroutine permute_real_sp(a, order)
+      real(sp), intent(inout) :: a(:)
+      integer, intent(in) :: order(:)
+      real(sp), allocatable :: tmp(:)
+      integer :: k, n
+      n = size(order)
+      allocate (tmp(n))
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         tmp(k) = a(order(k))
+      end do
+      !$omp end parallel do
+      !$omp parallel do schedule(static)
+      do k = 1, n
+         a(k) = tmp(k)
+      end do
+      !$omp end parallel do
+   end subroutine permute_real_sp
 
    !> columns of a (m, n) array, one row at a time through one scratch row (n values,
    !! not m n: the scratch is a third of a position array's, see particles_permute)

@@ -5,7 +5,7 @@
 !! coords: 1-based index into spacetime.f90 coords_names (as bind_spacetime).
 module bind_accretion
    use iso_c_binding, only: c_double, c_int
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    use spacetime, only: spacetime_t, spacetime_create_by_index
    use particles, only: particles_t, particles_allocate, particles_allocate_sph, particles_sort_by_id, particles_derive
    use particle_fields, only: f_rho
@@ -97,7 +97,7 @@ contains
       parts%u = u
       parts%lorentz = lorentz
       parts%dudt = dudt
-      parts%divv = divv
+      parts%divv = real(divv, sp)
       parts%dlnlorentz_dt = dlnlorentz_dt
       parts%acc_sph = acc_sph
       parts%acc_grav = acc_grav

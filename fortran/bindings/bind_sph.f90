@@ -14,7 +14,7 @@ module bind_sph
    use gravity, only: gravity_tree, gravity_direct
    use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, cullen_dehnen_alpha
    use particle_fields, only: particle_field_table, n_particle_fields, field_bytes
-   use kinds, only: i8
+   use kinds, only: i8, sp
    use particles, only: particles_t, particles_allocate, particles_allocate_sph
    use sph_evolve, only: sph_config_t, evaluate_forces
    use timing, only: timing_t, part_tree, part_density, part_hydro, part_gravity
@@ -43,7 +43,8 @@ contains
       integer(c_int), intent(out) :: nfail, ierr
       type(tree_t) :: t
       integer, allocatable :: ord(:)
-      real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), out(:, :)
+      real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), rhos(:)
+      real(sp), allocatable :: out(:, :)   ! omega, divv, curlv, zeta: stored in single precision
       logical, allocatable :: acts(:)
       integer :: e, nf
       zeta = 0.0_c_double
@@ -63,16 +64,17 @@ contains
       ord = tree_order(t)
       vs = vel(:, ord)
       acts = active(ord) /= 0
-      allocate (out(n, 5), source=0.0_c_double)
-      call density_solve(t, n, ps, ms, vs, acts, eta, tol, hs, out(:, 1), out(:, 2), out(:, 3), out(:, 4), &
-                         out(:, 5), e, nf)
+      allocate (out(n, 4), source=0.0_sp)
+      allocate (rhos(n), source=0.0_c_double)
+      call density_solve(t, n, ps, ms, vs, acts, eta, tol, hs, rhos, out(:, 1), out(:, 2), out(:, 3), &
+                         out(:, 4), e, nf)
       ! back to the caller's order; inactive particles keep h as given and get zeros
       h(ord) = merge(hs, h(ord), acts)
-      rho(ord) = out(:, 1)
-      omega(ord) = out(:, 2)
-      divv(ord) = out(:, 3)
-      curlv(ord) = out(:, 4)
-      zeta(ord) = out(:, 5)
+      rho(ord) = rhos
+      omega(ord) = real(out(:, 1), c_double)
+      divv(ord) = real(out(:, 2), c_double)
+      curlv(ord) = real(out(:, 3), c_double)
+      zeta(ord) = real(out(:, 4), c_double)
       nfail = nf
       ierr = e
    end subroutine sph_density
@@ -181,7 +183,9 @@ contains
       type(tree_t) :: t
       integer, allocatable :: ord(:)
       real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), sc(:, :), ap(:, :), av(:, :), ag(:, :)
-      real(c_double), allocatable :: du(:), vsg(:)
+      real(c_double), allocatable :: du(:)
+      ! omega, alpha, zeta and v_sig are held in single precision (kinds.f90 sp)
+      real(sp), allocatable :: aux(:, :), vsg(:)
       integer :: e
       acc_pressure = 0.0_c_double
       acc_visc = 0.0_c_double
@@ -198,19 +202,20 @@ contains
       end if
       ord = tree_order(t)
       vs = vel(:, ord)
-      ! the scalars in tree order: rho, u, omega, alpha, balsara, zeta, Gamma
-      sc = reshape([rho(ord), u(ord), omega(ord), alpha(ord), balsara(ord), &
-                    zeta(ord), lorentz(ord)], [n, 7])
+      ! the scalars in tree order: rho, u, balsara, Gamma; omega, alpha, zeta
+      sc = reshape([rho(ord), u(ord), balsara(ord), lorentz(ord)], [n, 4])
+      aux = reshape(real([omega(ord), alpha(ord), zeta(ord)], sp), [n, 3])
       allocate (ap(3, n), av(3, n), ag(3, n), source=0.0_c_double)
-      allocate (du(n), vsg(n), source=0.0_c_double)
-      call hydro_forces(t, n, ps, ms, hs, vs, sc(:, 1), sc(:, 2), sc(:, 3), sc(:, 4), sc(:, 5), &
+      allocate (du(n), source=0.0_c_double)
+      allocate (vsg(n), source=0.0_sp)
+      call hydro_forces(t, n, ps, ms, hs, vs, sc(:, 1), sc(:, 2), aux(:, 1), aux(:, 2), sc(:, 3), &
                         active(ord) /= 0, gamma, ap, du, vsg, e, acc_visc=av, &
-                        zeta=sc(:, 6), acc_gravity_gradh=ag, lorentz=sc(:, 7))
+                        zeta=aux(:, 3), acc_gravity_gradh=ag, lorentz=sc(:, 4))
       acc_pressure(:, ord) = ap
       acc_visc(:, ord) = av
       acc_gravity_gradh(:, ord) = ag
       dudt(ord) = du
-      vsig(ord) = vsg
+      vsig(ord) = real(vsg, c_double)
       ierr = e
    end subroutine hydro_lorentz_eval
 
@@ -304,7 +309,7 @@ contains
       parts%vel = vel
       parts%mass = mass
       parts%u = u
-      parts%alpha = alpha
+      parts%alpha = real(alpha, sp)
       parts%h = max(h, 0.0_c_double)
       parts%id = [(int(k, i8), k=1, n)]
       ! the state sph_initialise gives evaluate_forces
@@ -357,7 +362,7 @@ contains
       parts%vel = vel
       parts%mass = mass
       parts%u = u
-      parts%alpha = alpha
+      parts%alpha = real(alpha, sp)
       parts%h = max(h, 0.0_c_double)
       parts%id = [(int(k, i8), k=1, n)]
       parts%vpred = vel
@@ -389,7 +394,7 @@ contains
    end subroutine particle_field_count
 
    !> row f (1-based) of the particle field table: component name, dataset name ('' if
-   !! never written), units, description, storage (1 real, 2 real (3,n), 3 int64,
+   !! never written), units, description, storage (1 real, 2 real (3,n), 3 int64, 6 real32,
    !! 4 int32, 5 logical), family (1 every scene, 2 SPH), output (0 none, 1 snapshot,
    !! 2 snapshot with gas, 3 checkpoint), bytes per particle in memory in an SPH scene
    !! (0 for a field it derives, particle_fields.f90 sph_derived), need (the SPH scenes

@@ -35,7 +35,7 @@
 !! and the limiter keeps neighbours within &numerics limiter_levels levels (Saitoh & Makino
 !! 2009), waking particles up.
 module sph_evolve
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    use particles, only: particles_t, particles_permute, particles_compact
    use spacetime_interface, only: spacetime_t
    use integrator, only: implicit_kick, kdk_step, hole_flow, max_hole_substeps, integrator_options_t
@@ -146,7 +146,7 @@ contains
       integer :: k
       parts%vpred(:, 1:parts%n) = parts%vel(:, 1:parts%n)
       parts%active(1:parts%n) = .not. parts%remove(1:parts%n)
-      where (parts%alpha(1:parts%n) < cfg%hydro%alpha_min) parts%alpha(1:parts%n) = cfg%hydro%alpha_min
+      where (parts%alpha(1:parts%n) < cfg%hydro%alpha_min) parts%alpha(1:parts%n) = real(cfg%hydro%alpha_min, sp)
       call lorentz_all(cfg, parts)
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_dp, ierr, msg)
       if (ierr /= 0) return
@@ -708,20 +708,24 @@ contains
       type(particles_t), intent(inout) :: parts
       integer, intent(in) :: k
       real(dp), intent(in) :: dt
-      real(dp) :: rate(1)
+      real(dp) :: rate(1), alpha(1), divv(1)
       logical :: act(1)
+      ! alpha, div v and |curl v| are stored in single precision (kinds.f90 sp)
+      alpha(1) = real(parts%alpha(k), dp)
+      divv(1) = real(parts%divv(k), dp)
       if (cfg%hydro%viscosity_switch == viscosity_cullen_dehnen) then
-         parts%alpha(k) = cullen_dehnen_alpha(parts%alpha(k), dt, parts%h(k), parts%u(k), parts%divv(k), &
-                                              parts%curlv(k), (parts%divv(k) - parts%divv_start(k))/dt, cfg%gamma, &
-                                              cfg%hydro%alpha_min, viscosity_alpha_max(viscosity_cullen_dehnen), &
-                                              alpha_decay_default)
+         alpha(1) = cullen_dehnen_alpha(alpha(1), dt, parts%h(k), parts%u(k), divv(1), real(parts%curlv(k), dp), &
+                                        (divv(1) - real(parts%divv_start(k), dp))/dt, cfg%gamma, &
+                                        cfg%hydro%alpha_min, viscosity_alpha_max(viscosity_cullen_dehnen), &
+                                        alpha_decay_default)
       else
          act = .true.
          rate = 0.0_dp
-         call viscosity_switch_rate(1, parts%h(k:k), parts%u(k:k), parts%divv(k:k), parts%alpha(k:k), cfg%gamma, &
+         call viscosity_switch_rate(1, parts%h(k:k), parts%u(k:k), divv, alpha, cfg%gamma, &
                                     cfg%hydro%alpha_min, alpha_max_default, alpha_decay_default, act, rate)
-         parts%alpha(k) = min(max(parts%alpha(k) + dt*rate(1), cfg%hydro%alpha_min), alpha_max_default)
+         alpha(1) = min(max(alpha(1) + dt*rate(1), cfg%hydro%alpha_min), alpha_max_default)
       end if
+      parts%alpha(k) = real(alpha(1), sp)
    end subroutine viscosity_update
 
    !> F_lam = (d_lam P / rho + d_lam Phi) / omega from the SPH forces (see the header)

@@ -3,7 +3,7 @@
 !! 'Description' attributes). Errors are returned in ierr; nothing stops.
 module io_hdf5
    use hdf5
-   use kinds, only: dp, i8
+   use kinds, only: dp, sp, i8
    implicit none
    private
 
@@ -22,11 +22,11 @@ module io_hdf5
    end interface h5_attr_read
 
    interface h5_dset_write
-      module procedure dset_write_real1, dset_write_real2, dset_write_int8, dset_write_int4
+      module procedure dset_write_real1, dset_write_real1_sp, dset_write_real2, dset_write_int8, dset_write_int4
    end interface h5_dset_write
 
    interface h5_dset_read
-      module procedure dset_read_real1, dset_read_real2, dset_read_int8, dset_read_int4
+      module procedure dset_read_real1, dset_read_real1_sp, dset_read_real2, dset_read_int8, dset_read_int4
    end interface h5_dset_read
 
    logical :: started = .false.
@@ -329,6 +329,24 @@ contains
       call h5sclose_f(space, ierr)
    end subroutine dset_write_real1
 
+   !> single precision (kinds.f90 sp), stored as 32-bit floats
+   subroutine dset_write_real1_sp(loc, name, values, units, description, ierr)
+      integer(hid_t), intent(in) :: loc
+      character(len=*), intent(in) :: name, units, description
+      real(sp), intent(in) :: values(:)
+      integer, intent(out) :: ierr
+      integer(hid_t) :: space, dset
+      integer(hsize_t) :: dims(1)
+      dims(1) = size(values)
+      call h5screate_simple_f(1, dims, space, ierr)
+      if (ierr /= 0) return
+      call h5dcreate_f(loc, name, H5T_NATIVE_REAL, space, dset, ierr)
+      if (ierr == 0) call h5dwrite_f(dset, H5T_NATIVE_REAL, values, dims, ierr)
+      call describe(dset, units, description, ierr)
+      call h5dclose_f(dset, ierr)
+      call h5sclose_f(space, ierr)
+   end subroutine dset_write_real1_sp
+
    !> a Fortran (k, n) array appears as (n, k) rows in C order: one row per particle
    subroutine dset_write_real2(loc, name, values, units, description, ierr)
       integer(hid_t), intent(in) :: loc
@@ -453,6 +471,23 @@ contains
       call h5dclose_f(dset, close_status)
       if (ierr == 0) ierr = close_status
    end subroutine dset_read_real1
+
+   !> into single precision (a 64-bit dataset is rounded by the library)
+   subroutine dset_read_real1_sp(loc, name, values, ierr)
+      integer(hid_t), intent(in) :: loc
+      character(len=*), intent(in) :: name
+      real(sp), intent(out) :: values(:)
+      integer, intent(out) :: ierr
+      integer :: close_status
+      integer(hid_t) :: dset
+      integer(hsize_t) :: dims(1)
+      dims(1) = size(values)
+      call h5dopen_f(loc, name, dset, ierr)
+      if (ierr /= 0) return
+      call h5dread_f(dset, H5T_NATIVE_REAL, values, dims, ierr)
+      call h5dclose_f(dset, close_status)
+      if (ierr == 0) ierr = close_status
+   end subroutine dset_read_real1_sp
 
    subroutine dset_read_real2(loc, name, values, ierr)
       integer(hid_t), intent(in) :: loc

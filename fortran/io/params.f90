@@ -189,10 +189,16 @@ contains
    !! steps (scene tde with hole substeps), the spacetime is relativistic (not 'newtonian')
    integer function sph_bytes_per_particle(p)
       type(params_t), intent(in) :: p
-      logical :: has_bh
+      class(spacetime_t), allocatable :: st
+      logical :: has_bh, relativistic
+      integer :: status
       has_bh = p%run%scene == 'tde'
-      sph_bytes_per_particle = memory_sph_bytes_per_particle(has_bh .and. p%integrator%hole_substeps, &
-                                                             has_bh .and. p%blackhole%coords /= 'newtonian')
+      relativistic = .false.
+      if (has_bh) then
+         call spacetime_create(p%blackhole%coords, p%blackhole%spin, st, status)
+         if (status == 0) relativistic = st%relativistic()
+      end if
+      sph_bytes_per_particle = memory_sph_bytes_per_particle(has_bh .and. p%integrator%hole_substeps, relativistic)
    end function sph_bytes_per_particle
 
    !> print every resolved parameter with its unit, and the derived units

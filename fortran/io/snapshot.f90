@@ -8,6 +8,7 @@ module snapshot
    use kinds, only: dp, i8
    use units, only: unit_system_t
    use particles, only: particles_t, particles_allocate, particles_field, field_ref_t, particles_has_family, &
+                        field_ref_allocated, &
                         particles_derive
    use particle_fields
    use io_hdf5
@@ -255,6 +256,8 @@ contains
             call h5_dset_write(loc, trim(d%dataset), ref%vec(:, 1:n), d%units, d%description, status)
          else if (associated(ref%real)) then
             call h5_dset_write(loc, trim(d%dataset), ref%real(1:n), d%units, d%description, status)
+         else if (associated(ref%real_sp)) then
+            call h5_dset_write(loc, trim(d%dataset), ref%real_sp(1:n), d%units, d%description, status)
          else if (associated(ref%i8)) then
             call h5_dset_write(loc, trim(d%dataset), ref%i8(1:n), d%units, d%description, status)
          else if (associated(ref%int)) then
@@ -294,8 +297,7 @@ contains
          end if
          call particles_field(parts, f, ref)
          ! a field the scene does not store (particle_fields.f90 need_*) is not read
-         if (.not. (associated(ref%vec) .or. associated(ref%real) .or. associated(ref%i8) .or. &
-                    associated(ref%int) .or. associated(ref%flag))) cycle
+         if (.not. field_ref_allocated(ref)) cycle
          status = 1
          if (h5_link_exists(loc, trim(d%dataset))) then
             call h5_dset_shape(loc, trim(d%dataset), rank, dims, is_integer, status)
@@ -303,6 +305,8 @@ contains
                fits = rank == 2 .and. dims(1) == 3 .and. dims(2) == size(ref%vec, 2)
             else if (associated(ref%real)) then
                fits = rank == 1 .and. dims(1) == size(ref%real)
+            else if (associated(ref%real_sp)) then
+               fits = rank == 1 .and. dims(1) == size(ref%real_sp) .and. .not. is_integer
             else if (associated(ref%i8)) then
                fits = rank == 1 .and. dims(1) == size(ref%i8) .and. is_integer
             else if (associated(ref%int)) then
@@ -317,6 +321,7 @@ contains
             end if
             if (associated(ref%vec)) call h5_dset_read(loc, trim(d%dataset), ref%vec, status)
             if (associated(ref%real)) call h5_dset_read(loc, trim(d%dataset), ref%real, status)
+            if (associated(ref%real_sp)) call h5_dset_read(loc, trim(d%dataset), ref%real_sp, status)
             if (associated(ref%i8)) call h5_dset_read(loc, trim(d%dataset), ref%i8, status)
             if (associated(ref%int)) call h5_dset_read(loc, trim(d%dataset), ref%int, status)
             if (status /= 0) then
@@ -343,6 +348,9 @@ contains
          text = 'must be a real array of shape ('//trim(n)//', 3), one row per particle of Coordinates'
       else if (associated(ref%real)) then
          write (n, '(i0)') size(ref%real)
+         text = 'must be a real array of '//trim(n)//' values, one per particle of Coordinates'
+      else if (associated(ref%real_sp)) then
+         write (n, '(i0)') size(ref%real_sp)
          text = 'must be a real array of '//trim(n)//' values, one per particle of Coordinates'
       else
          text = 'must be an integer array with one value per particle of Coordinates'

@@ -22,7 +22,7 @@
 !! The tree's hmax values are updated with the result, ready for hydro_forces. All
 !! particle arrays are in tree order (tree.f90).
 module density
-   use kinds, only: dp
+   use kinds, only: dp, sp
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, soft_dphidh
    use tree, only: tree_t, tree_nodes_t, tree_update_h, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, &
                    tree_leaf_info
@@ -52,7 +52,9 @@ contains
    !! active (n) which particles to solve; the others are left untouched
    !! eta    h = eta (m/rho)^(1/3); tol relative tolerance on h
    !! h      (n) in: guess (<= 0: estimated from the tree); out: solution
-   !! rho, omega, divv, curlv, zeta (n) out for active particles (curlv = |curl v|)
+   !! rho, omega, divv, curlv, zeta (n) out for active particles (curlv = |curl v|);
+   !!        omega, divv, curlv and zeta are computed in double precision and stored in
+   !!        single (kinds.f90 sp)
    !! ierr   0; density_err_input; density_err_unconverged (nfail particles kept their
    !!        last iterate)
    subroutine density_solve(t, n, pos, mass, vel, active, eta, tol, h, rho, omega, divv, curlv, zeta, &
@@ -62,7 +64,8 @@ contains
       real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
       logical, intent(in) :: active(n)
       real(dp), intent(inout) :: h(n)
-      real(dp), intent(inout) :: rho(n), omega(n), divv(n), curlv(n), zeta(n)
+      real(dp), intent(inout) :: rho(n)
+      real(sp), intent(inout) :: omega(n), divv(n), curlv(n), zeta(n)
       integer, intent(out) :: ierr, nfail
       type(tree_nodes_t) :: leaves, point
       integer, allocatable :: nbk(:), sub(:)
@@ -97,13 +100,15 @@ contains
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
       logical, intent(in) :: active(n)
-      real(dp), intent(inout) :: h(n), rho(n), omega(n), divv(n), curlv(n), zeta(n)
+      real(dp), intent(inout) :: h(n), rho(n)
+      real(sp), intent(inout) :: omega(n), divv(n), curlv(n), zeta(n)
       type(tree_nodes_t), intent(inout) :: leaves, point
       integer, allocatable, intent(inout) :: sub(:), nbk(:)
       real(dp), allocatable, intent(inout) :: nbr(:)
       integer, intent(inout) :: nfail
       integer :: a, nnb, iter, first, last
       real(dp) :: h0, radius, ha, rs, hnew, rhos, drhodh, rhoh, f, df, xa(3), lo(3), hi(3), hmax
+      real(dp) :: omega_a, divv_a, curlv_a, zeta_a
       logical :: any_active, converged
 
       call tree_leaf_info(t, il, first, last, lo, hi, hmax)
@@ -148,8 +153,11 @@ contains
          end do
          if (.not. converged) nfail = nfail + 1
          h(a) = ha
-         call final_sums(n, a, pos, mass, vel, nbk, nbr, nnb, ha, rho(a), omega(a), divv(a), curlv(a), &
-                         zeta(a))
+         call final_sums(n, a, pos, mass, vel, nbk, nbr, nnb, ha, rho(a), omega_a, divv_a, curlv_a, zeta_a)
+         omega(a) = real(omega_a, sp)
+         divv(a) = real(divv_a, sp)
+         curlv(a) = real(curlv_a, sp)
+         zeta(a) = real(zeta_a, sp)
       end do
    end subroutine density_leaf
 

@@ -60,7 +60,7 @@
 !! Either way the force uses alpha_a f_a with the Balsara limiter
 !!   f_a = |div v|/(|div v| + |curl v| + eps c_a/h_a).
 module hydro
-   use kinds, only: dp
+   use kinds, only: dp, sp
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, newton_rinv_cap, soft_pair_correction, soft_pair_force_phi
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, tree_leaf_info
    use eos, only: eos_sound_speed
@@ -117,22 +117,25 @@ contains
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
-      real(dp), intent(in) :: vel(3, n), rho(n), u(n), omega(n), alpha(n), gamma
+      real(dp), intent(in) :: vel(3, n), rho(n), u(n), gamma
+      real(sp), intent(in) :: omega(n), alpha(n)
       real(dp), intent(in), optional :: balsara(n)
       logical, intent(in) :: active(n)
-      real(dp), intent(inout) :: acc_sph(3, n), dudt(n), vsig(n)
+      real(dp), intent(inout) :: acc_sph(3, n), dudt(n)
+      real(sp), intent(inout) :: vsig(n)
       integer, intent(out) :: ierr
       real(dp), intent(inout), optional :: acc_visc(3, n)
-      real(dp), intent(in), optional :: zeta(n)
+      real(sp), intent(in), optional :: zeta(n)
       real(dp), intent(inout), optional :: acc_gravity_gradh(3, n)
       real(dp), intent(in), optional :: lorentz(n)
       real(dp), intent(inout), optional :: pot_gravity(n)
-      real(dp), intent(in), optional :: divv(n), curlv(n)
+      real(sp), intent(in), optional :: divv(n), curlv(n)
       logical, intent(in), optional :: summed
-      real(dp), allocatable :: aux(:, :)
+      real(sp), allocatable :: aux(:, :)
       type(tree_nodes_t) :: leaves
       integer, allocatable :: sub(:), nbk(:)
       real(dp), allocatable :: nbr2(:)
+      real(dp) :: factor(4)
       integer :: k, il
       logical :: with_zeta, with_lorentz, split, sum_into
       ierr = 0
@@ -147,24 +150,27 @@ contains
          return
       end if
       ! per-particle factors of the pair terms: A = P/(Omega rho^2), c, alpha f,
-      ! zeta/(2 Omega)
+      ! zeta/(2 Omega), computed in double precision and held in single (kinds.f90 sp):
+      ! each pair term takes the same rounded factor on both sides, so momentum and
+      ! energy stay conserved to round-off
       with_lorentz = present(lorentz)
       allocate (aux(4, n))
-      !$omp parallel do schedule(static)
+      !$omp parallel do schedule(static) private(factor)
       do k = 1, n
          if (with_lorentz) then
-            aux(1, k) = (gamma - 1.0_dp)*(u(k)/lorentz(k))/(omega(k)*rho(k))
+            factor(1) = (gamma - 1.0_dp)*(u(k)/lorentz(k))/(real(omega(k), dp)*rho(k))
          else
-            aux(1, k) = (gamma - 1.0_dp)*u(k)/(omega(k)*rho(k))
+            factor(1) = (gamma - 1.0_dp)*u(k)/(real(omega(k), dp)*rho(k))
          end if
-         aux(2, k) = eos_sound_speed(gamma, u(k))
+         factor(2) = eos_sound_speed(gamma, u(k))
          if (present(balsara)) then
-            aux(3, k) = alpha(k)*balsara(k)
+            factor(3) = real(alpha(k), dp)*balsara(k)
          else
-            aux(3, k) = alpha(k)*balsara_value(h(k), u(k), divv(k), curlv(k), gamma)
+            factor(3) = real(alpha(k), dp)*balsara_value(h(k), u(k), real(divv(k), dp), real(curlv(k), dp), gamma)
          end if
-         aux(4, k) = 0.0_dp
-         if (with_zeta) aux(4, k) = 0.5_dp*zeta(k)/omega(k)
+         factor(4) = 0.0_dp
+         if (with_zeta) factor(4) = 0.5_dp*real(zeta(k), dp)/real(omega(k), dp)
+         aux(:, k) = real(factor, sp)
       end do
       !$omp end parallel do
       !$omp parallel private(leaves, sub, nbk, nbr2)
@@ -205,10 +211,10 @@ contains
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
       logical, intent(in) :: active(n)
-      real(dp), intent(in) :: aux(:, :)
+      real(sp), intent(in) :: aux(:, :)
       real(dp), intent(inout) :: acc_sph(3, n), acc_visc(3, n), acc_gz(3, n), dudt(n)
       logical, intent(in) :: split, with_zeta
-      real(dp), intent(inout) :: vsig(n)
+      real(sp), intent(inout) :: vsig(n)
       type(tree_nodes_t), intent(inout) :: leaves
       integer, allocatable, intent(inout) :: sub(:)
       !> the neighbours of one particle: index, r^2 (filled here, grown on demand)
@@ -219,7 +225,7 @@ contains
       integer :: a, ns, j, js, jn, nnb, k, first, last
       real(dp) :: xa(3), ha, va(3), aa, ca, ala, rhoa, rs, d(3), r2, r, rinv, hb
       real(dp) :: f, df, fa, fb, ex(3), w, fp, vs, pi_ab, fbar, ap(3), av(3), du, vmax
-      real(dp) :: hainv, hainv4, hbinv, za, ag(3), lo(3), hi(3), hmax, rcap, frs, phs, pg
+      real(dp) :: hainv, hainv4, hbinv, za, ag(3), lo(3), hi(3), hmax, rcap, frs, phs, pg, cb
       logical :: any_active, with_soft
 
       call tree_leaf_info(t, il, first, last, lo, hi, hmax)
@@ -235,11 +241,11 @@ contains
          hainv = 1.0_dp/ha
          hainv4 = hainv**4
          va = vel(:, a)
-         aa = aux(1, a)
-         ca = aux(2, a)
-         ala = aux(3, a)
+         aa = real(aux(1, a), dp)
+         ca = real(aux(2, a), dp)
+         ala = real(aux(3, a), dp)
          rhoa = rho(a)
-         za = aux(4, a)
+         za = real(aux(4, a), dp)
          rcap = newton_rinv_cap(ha)
          pg = 0.0_dp
          ag = 0.0_dp
@@ -286,19 +292,20 @@ contains
             fb = kernel_norm*df*(hbinv*hbinv)**2
             ex = d*rinv
             w = (va(1) - vel(1, k))*ex(1) + (va(2) - vel(2, k))*ex(2) + (va(3) - vel(3, k))*ex(3)
-            fp = mass(k)*(aa*fa + aux(1, k)*fb)
+            fp = mass(k)*(aa*fa + real(aux(1, k), dp)*fb)
             ap = ap - fp*ex
-            ag = ag - mass(k)*(za*fa + aux(4, k)*fb)*ex
+            ag = ag - mass(k)*(za*fa + real(aux(4, k), dp)*fb)*ex
             if (with_soft) then
                call soft_pair_correction(r, hainv, hbinv, rinv, rcap, frs, phs)
                ag = ag - mass(k)*frs*d
                pg = pg + mass(k)*phs
             end if
             du = du + aa*mass(k)*w*fa
-            vs = ca + aux(2, k) - vsig_beta*min(w, 0.0_dp)
-            vmax = max(vmax, max(ca, aux(2, k)) - vsig_dt_beta*min(w, 0.0_dp))
+            cb = real(aux(2, k), dp)
+            vs = ca + cb - vsig_beta*min(w, 0.0_dp)
+            vmax = max(vmax, max(ca, cb) - vsig_dt_beta*min(w, 0.0_dp))
             if (w < 0.0_dp) then
-               pi_ab = -0.25_dp*(ala + aux(3, k))*vs*w/(0.5_dp*(rhoa + rho(k)))
+               pi_ab = -0.25_dp*(ala + real(aux(3, k), dp))*vs*w/(0.5_dp*(rhoa + rho(k)))
                fbar = 0.5_dp*(fa + fb)
                av = av - mass(k)*pi_ab*fbar*ex
                du = du + 0.5_dp*mass(k)*pi_ab*w*fbar
@@ -319,7 +326,7 @@ contains
          if (with_zeta .and. .not. present(summed)) acc_gz(:, a) = acc_gz(:, a) + ag
          if (with_soft) pot_g(a) = pot_g(a) + pg
          dudt(a) = du
-         vsig(a) = vmax
+         vsig(a) = real(vmax, sp)
       end do
    end subroutine hydro_leaf
 

@@ -13,6 +13,7 @@ Peak RSS from /usr/bin/time -f %M (kB). Prints a table and the per-particle figu
 """
 
 import argparse
+import math
 import subprocess
 import sys
 import tempfile
@@ -22,9 +23,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import markdown_table, placed_star  # noqa: E402
 
 from pytdek.constants import G_CGS, MSUN_G, RSUN_CM  # noqa: E402
+from pytdek import orbits  # noqa: E402
 from pytdek.engine import engine_path  # noqa: E402
 
 T_DYN_S = (RSUN_CM**3 / (G_CGS * MSUN_G)) ** 0.5  # solar star
+TDE_R0_RT = 3.0
+BH_MASS_MSUN = 1.0e6
+
+
+def newtonian_fall_time_m(r0_rt: float, beta: float = 1.0) -> float:
+    """Newtonian parabolic time from r0 to pericentre (GM/c^3) for a solar star"""
+    r_t = orbits.tidal_radius(BH_MASS_MSUN, 1.0, 1.0)
+    r_p = r_t / beta
+    xi = math.sqrt(r0_rt * r_t / r_p - 1.0)
+    return math.sqrt(2.0 * r_p**3) * (xi + xi**3 / 3.0)
 
 
 def peak_rss_kb(workdir: Path, n: int, scene: str = "relax", coords: str = "KS") -> tuple[int, float]:
@@ -37,11 +49,13 @@ def peak_rss_kb(workdir: Path, n: int, scene: str = "relax", coords: str = "KS")
                        f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
                        f"&star ic_file = '{star_file}' /\n&relax method = 'damped' damping = 1.0 ekin_stop = 0.0 /\n")
     else:
-        t_end = 2.0  # GM/c^3: a few substeps of every particle
+        # a few GM/c^3 from the start (times count from pericentre; the Newtonian fall
+        # time from r0 is shorter than the relativistic one, so the window is at least this)
+        t_end = -newtonian_fall_time_m(TDE_R0_RT) + 5.0
         nml.write_text(f"&run scene = 'tde' output_dir = '{out}' t_end = {t_end} t_unit = 'M'\n"
-                       f"     dt_output = {t_end} dt_checkpoint = {t_end} overwrite = .true. /\n"
+                       f"     dt_output = 2.5 dt_checkpoint = 2.5 overwrite = .true. /\n"
                        f"&blackhole mass_msun = 1.0e6 spin = 0.0 coords = '{coords}' /\n"
-                       f"&star ic_file = '{star_file}' /\n&orbit beta = 1.0 r0_rt = 3.0 /\n")
+                       f"&star ic_file = '{star_file}' /\n&orbit beta = 1.0 r0_rt = {TDE_R0_RT} /\n")
     p = subprocess.run(["/usr/bin/time", "-f", "%M %e", str(engine_path()), str(nml)],
                        capture_output=True, text=True)
     if p.returncode != 0:

@@ -6,10 +6,13 @@
 !! docs/decisions/memory.md); they are computed in real(dp).
 module kinds
    use, intrinsic :: iso_fortran_env, only: real32, real64, int64, int32
+   use, intrinsic :: iso_c_binding, only: c_bool
    implicit none
    private
    integer, parameter, public :: dp = real64
    integer, parameter, public :: sp = real32
+   !> one-byte logicals: the per-particle flags (active, remove) and the kernels' masks
+   integer, parameter, public :: flag_kind = c_bool
    integer, parameter, public :: i8 = int64
    integer, parameter, public :: i4 = int32
 end module kinds

@@ -10,7 +10,7 @@
 !! A field that follows from the SPH fields (sph_derived) is not stored in SPH scenes: a
 !! case in particles_derive forms it for the writers.
 module particle_fields
-   use kinds, only: dp, sp, i8
+   use kinds, only: dp, sp, i8, flag_kind
    implicit none
    private
 
@@ -158,7 +158,7 @@ contains
       case (store_int)
          bytes = storage_size(1)/8
       case default
-         bytes = storage_size(.true.)/8
+         bytes = storage_size(.true._flag_kind)/8
       end select
    end function field_bytes
 

@@ -12,7 +12,7 @@
 !! initial value); allocation, permutation and compaction loop over it through
 !! particles_field, the one map from table rows to components.
 module particles
-   use kinds, only: dp, sp, i8
+   use kinds, only: dp, sp, i8, flag_kind
    use sorting, only: sort_index, permute
    use particle_fields
    implicit none
@@ -39,7 +39,7 @@ module particles
       !> the synchronisation interval the levels halve (0: not known, e.g. an old checkpoint);
       !! an interval of another length first converts the levels (sph_evolve.f90)
       real(dp) :: level_interval = 0.0_dp
-      logical, allocatable :: remove(:)         !< flagged for removal at the next sync point
+      logical(flag_kind), allocatable :: remove(:)   !< flagged for removal at the next sync point
       !> the features of the scene that decide which SPH fields are stored
       !! (particles_allocate_sph; particle_fields.f90 need_*): steps split around the
       !! hole's flow, relativistic. Both .true. until a scene says otherwise (bindings)
@@ -68,7 +68,7 @@ module particles
       real(dp), allocatable :: density_pred(:)  !< D predicted to the current time (inactive: from div v)
       real(dp), allocatable :: dpot_dt(:)       !< d Phi/dt along the particle (backward difference)
       real(dp), allocatable :: dlnlorentz_dt(:) !< d ln Gamma / dt (backward difference)
-      logical, allocatable :: active(:)         !< ends its step at the current tick
+      logical(flag_kind), allocatable :: active(:)   !< ends its step at the current tick
       !> div v before the density solve of the current substep (for an active particle: at
       !! the start of the step it closes), for d(div v)/dt of the Cullen & Dehnen switch
       real(sp), allocatable :: divv_start(:)
@@ -81,7 +81,7 @@ module particles
       real(dp), pointer :: vec(:, :) => null()
       integer(i8), pointer :: i8(:) => null()
       integer, pointer :: int(:) => null()
-      logical, pointer :: flag(:) => null()
+      logical(flag_kind), pointer :: flag(:) => null()
       real(sp), pointer :: real_sp(:) => null()
    end type field_ref_t
 
@@ -212,14 +212,14 @@ contains
    end subroutine bind_int
 
    subroutine bind_flag(a, ref, f, n)
-      logical, allocatable, target, intent(inout) :: a(:)
+      logical(flag_kind), allocatable, target, intent(inout) :: a(:)
       type(field_ref_t), intent(inout) :: ref
       integer, intent(in) :: f
       integer, intent(in), optional :: n
       if (present(n)) then
          if (allocated(a)) deallocate (a)
          if (n == release_field) return
-         allocate (a(n), source=particle_field_table(f)%initial /= 0.0_dp)
+         allocate (a(n), source=logical(particle_field_table(f)%initial /= 0.0_dp, flag_kind))
       end if
       if (allocated(a)) ref%flag => a
    end subroutine bind_flag
@@ -358,7 +358,7 @@ contains
          end do
       end if
       parts%n = kept
-      parts%remove(1:kept) = .false.
+      parts%remove(1:kept) = .false._flag_kind
    end subroutine particles_compact
 
 end module particles

@@ -7,7 +7,7 @@
 !! scratch array of the size of a (the engine keeps its particle arrays in tree order,
 !! tree.f90, and sorts them back by ParticleID before writing them, particles.f90).
 module sorting
-   use kinds, only: dp, sp, i8
+   use kinds, only: dp, sp, i8, flag_kind
    implicit none
    private
 
@@ -161,7 +161,7 @@ contains
    end subroutine permute_i8
 
    subroutine permute_logical(a, order)
-      logical, intent(inout) :: a(:)
+      logical(flag_kind), intent(inout) :: a(:)
       integer, intent(in) :: order(:)
       a(1:size(order)) = a(order)
    end subroutine permute_logical

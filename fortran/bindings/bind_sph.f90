@@ -14,7 +14,7 @@ module bind_sph
    use gravity, only: gravity_tree, gravity_direct
    use hydro, only: hydro_forces, viscosity_switch_rate, balsara_factor, cullen_dehnen_alpha
    use particle_fields, only: particle_field_table, n_particle_fields, field_bytes
-   use kinds, only: i8, sp
+   use kinds, only: i8, sp, flag_kind
    use particles, only: particles_t, particles_allocate, particles_allocate_sph
    use sph_evolve, only: sph_config_t, evaluate_forces
    use timing, only: timing_t, part_tree, part_density, part_hydro, part_gravity
@@ -45,7 +45,7 @@ contains
       integer, allocatable :: ord(:)
       real(c_double), allocatable :: ps(:, :), ms(:), hs(:), vs(:, :), rhos(:)
       real(sp), allocatable :: out(:, :)   ! omega, divv, curlv, zeta: stored in single precision
-      logical, allocatable :: acts(:)
+      logical(flag_kind), allocatable :: acts(:)
       integer :: e, nf
       zeta = 0.0_c_double
       rho = 0.0_c_double
@@ -63,7 +63,7 @@ contains
       end if
       ord = tree_order(t)
       vs = vel(:, ord)
-      acts = active(ord) /= 0
+      acts = logical(active(ord) /= 0, flag_kind)
       allocate (out(n, 4), source=0.0_sp)
       allocate (rhos(n), source=0.0_c_double)
       call density_solve(t, n, ps, ms, vs, acts, eta, tol, hs, rhos, out(:, 1), out(:, 2), out(:, 3), &
@@ -138,7 +138,7 @@ contains
       end if
       ord = tree_order(t)
       allocate (accs(3, n), pots(n), source=0.0_c_double)
-      call gravity_tree(t, n, ps, ms, hs, active(ord) /= 0, theta, accs, pots, e)
+      call gravity_tree(t, n, ps, ms, hs, logical(active(ord) /= 0, flag_kind), theta, accs, pots, e)
       acc(:, ord) = accs
       pot(ord) = pots
       ierr = e
@@ -209,7 +209,7 @@ contains
       allocate (du(n), source=0.0_c_double)
       allocate (vsg(n), source=0.0_sp)
       call hydro_forces(t, n, ps, ms, hs, vs, sc(:, 1), sc(:, 2), aux(:, 1), aux(:, 2), sc(:, 3), &
-                        active(ord) /= 0, gamma, ap, du, vsg, e, acc_visc=av, &
+                        logical(active(ord) /= 0, flag_kind), gamma, ap, du, vsg, e, acc_visc=av, &
                         zeta=aux(:, 3), acc_gravity_gradh=ag, lorentz=sc(:, 4))
       acc_pressure(:, ord) = ap
       acc_visc(:, ord) = av

@@ -34,7 +34,7 @@
 !! References: Barnes & Hut (1986, Nature 324, 446); Barnes (1990, JCP 87, 161);
 !! Hernquist (1987, ApJS 64, 715) quadrupole; Price & Monaghan (2007, MNRAS 374, 1347).
 module gravity
-   use kinds, only: dp
+   use kinds, only: dp, flag_kind
    use kernel, only: kernel_radius, soft_pair_force_phi, newton_rinv_cap
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_size, tree_leaf_count, tree_leaf_info
    implicit none
@@ -83,7 +83,7 @@ contains
       type(tree_t), intent(in) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(dp), intent(in) :: theta
       real(dp), intent(inout) :: acc(3, n), pot(n)
       integer, intent(out) :: ierr
@@ -132,7 +132,7 @@ contains
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n)
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(dp), intent(in) :: theta
       logical, intent(in) :: newtonian
       real(dp), intent(inout) :: acc(3, n), pot(n)

@@ -22,7 +22,7 @@
 !! The tree's hmax values are updated with the result, ready for hydro_forces. All
 !! particle arrays are in tree order (tree.f90).
 module density
-   use kinds, only: dp, sp
+   use kinds, only: dp, sp, flag_kind
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, soft_dphidh
    use tree, only: tree_t, tree_nodes_t, tree_update_h, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, &
                    tree_leaf_info
@@ -62,7 +62,7 @@ contains
       type(tree_t), intent(inout) :: t
       integer, intent(in) :: n
       real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(dp), intent(inout) :: h(n)
       real(dp), intent(inout) :: rho(n)
       real(sp), intent(inout) :: omega(n), divv(n), curlv(n), zeta(n)
@@ -99,7 +99,7 @@ contains
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), vel(3, n), eta, tol
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(dp), intent(inout) :: h(n), rho(n)
       real(sp), intent(inout) :: omega(n), divv(n), curlv(n), zeta(n)
       type(tree_nodes_t), intent(inout) :: leaves, point

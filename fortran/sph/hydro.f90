@@ -60,7 +60,7 @@
 !! Either way the force uses alpha_a f_a with the Balsara limiter
 !!   f_a = |div v|/(|div v| + |curl v| + eps c_a/h_a).
 module hydro
-   use kinds, only: dp, sp
+   use kinds, only: dp, sp, flag_kind
    use kernel, only: kernel_radius, kernel_norm, kernel_f_df, newton_rinv_cap, soft_pair_correction, soft_pair_force_phi
    use tree, only: tree_t, tree_nodes_t, tree_walk, tree_nodes_near, tree_size, tree_leaf_count, tree_leaf_info
    use eos, only: eos_sound_speed
@@ -120,7 +120,7 @@ contains
       real(dp), intent(in) :: vel(3, n), rho(n), u(n), gamma
       real(sp), intent(in) :: omega(n), alpha(n)
       real(dp), intent(in), optional :: balsara(n)
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(dp), intent(inout) :: acc_sph(3, n), dudt(n)
       real(sp), intent(inout) :: vsig(n)
       integer, intent(out) :: ierr
@@ -210,7 +210,7 @@ contains
       type(tree_t), intent(in) :: t
       integer, intent(in) :: il, n
       real(dp), intent(in) :: pos(3, n), mass(n), h(n), vel(3, n), rho(n)
-      logical, intent(in) :: active(n)
+      logical(flag_kind), intent(in) :: active(n)
       real(sp), intent(in) :: aux(:, :)
       real(dp), intent(inout) :: acc_sph(3, n), acc_visc(3, n), acc_gz(3, n), dudt(n)
       logical, intent(in) :: split, with_zeta

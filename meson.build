@@ -1,5 +1,5 @@
 project('tdek', 'fortran', 'c',
-  version : '0.6.4',
+  version : '0.6.5',
   meson_version : '>=1.1.0',
   # b_lto: link-time optimisation lets gfortran inline across modules (the kernel's
   # polynomials into density, hydro and gravity); outputs bit-identical, 5-10 % faster

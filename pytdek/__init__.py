@@ -8,4 +8,4 @@ The Fortran engine's routines are in the private extension ``pytdek._tdek``; the
 public modules wrap them with numpy-friendly signatures.
 """
 
-__version__ = "0.6.4"
+__version__ = "0.6.5"

@@ -297,24 +297,10 @@ contains
       type(timing_t) :: timer
       character(len=256) :: msg
       real(c_double) :: t0
-      integer :: e, k
+      integer :: e
       seconds = 0.0_c_double
       order = 0
-      cfg%gamma = gamma
-      cfg%gravity%theta_open = theta
-      cfg%relativistic = .true.
-      call particles_allocate(parts, n)
-      call particles_allocate_sph(parts, split_steps=.false., relativistic=.true.)
-      parts%pos = pos
-      parts%vel = vel
-      parts%mass = mass
-      parts%u = u
-      parts%alpha = real(alpha, sp)
-      parts%h = max(h, 0.0_c_double)
-      parts%id = [(int(k, i8), k=1, n)]
-      ! the state sph_initialise gives evaluate_forces
-      parts%vpred = vel
-      parts%active = .true.
+      call step_eval_state(n, pos, vel, mass, u, alpha, gamma, theta, h, .true., cfg, parts)
       t0 = omp_get_wtime()
       call evaluate_forces(cfg, parts, t, timer, .true., 0.0_c_double, e, msg)
       seconds(5) = omp_get_wtime() - t0
@@ -351,13 +337,31 @@ contains
       type(sph_config_t) :: cfg
       type(timing_t) :: timer
       character(len=256) :: msg
-      integer :: e, k
+      integer :: e
       acc_force = 0.0_c_double
       order = 0
+      call step_eval_state(n, pos, vel, mass, u, alpha, gamma, theta, h, .false., cfg, parts)
+      call evaluate_forces(cfg, parts, t, timer, .true., 0.0_c_double, e, msg)
+      ierr = merge(1, 0, e /= 0)
+      order = int(parts%id)
+      acc_force = parts%acc_force
+   end subroutine sph_step_force_sum
+
+   !> the configuration (no black hole, Gamma = 1; relativistic: the layout that stores SPH
+   !! and self-gravity apart) and the particles, every one active, of the state
+   !! sph_initialise gives evaluate_forces, for sph_step_eval and sph_step_force_sum
+   subroutine step_eval_state(n, pos, vel, mass, u, alpha, gamma, theta, h, relativistic, cfg, parts)
+      integer(c_int), intent(in) :: n
+      real(c_double), intent(in) :: pos(3, n), vel(3, n), mass(n), u(n), alpha(n), gamma, theta, h(n)
+      logical, intent(in) :: relativistic
+      type(sph_config_t), intent(out) :: cfg
+      type(particles_t), intent(out) :: parts
+      integer :: k
       cfg%gamma = gamma
       cfg%gravity%theta_open = theta
+      cfg%relativistic = relativistic
       call particles_allocate(parts, n)
-      call particles_allocate_sph(parts, split_steps=.false., relativistic=.false.)
+      call particles_allocate_sph(parts, split_steps=.false., relativistic=relativistic)
       parts%pos = pos
       parts%vel = vel
       parts%mass = mass
@@ -367,11 +371,7 @@ contains
       parts%id = [(int(k, i8), k=1, n)]
       parts%vpred = vel
       parts%active = .true.
-      call evaluate_forces(cfg, parts, t, timer, .true., 0.0_c_double, e, msg)
-      ierr = merge(1, 0, e /= 0)
-      order = int(parts%id)
-      acc_force = parts%acc_force
-   end subroutine sph_step_force_sum
+   end subroutine step_eval_state
 
    !> the tree's particle order: order(k) = caller index (1-based) of tree slot k.
    !! Permuting the caller's arrays by it makes their accesses in the walks sequential.

@@ -170,9 +170,11 @@ contains
       integer :: bytes, f
       bytes = 0
       do f = 1, n_particle_fields
+         ! a field the SPH fields derive is not stored where they are (rho)
+         if (sph .and. particle_field_table(f)%sph_derived) cycle
          if (particle_field_table(f)%family == family_base) then
             bytes = bytes + field_bytes(f)
-         else if (sph .and. .not. particle_field_table(f)%sph_derived) then
+         else if (sph) then
             if (particle_field_needed(f, split, relativistic)) bytes = bytes + field_bytes(f)
          end if
       end do

@@ -14,11 +14,11 @@ module memory
    public :: available_memory_bytes, memory_release_large_blocks, memory_sph_bytes_per_particle
 
    !> bytes per particle beyond the stored fields of the table: the tree's nodes (tree.f90
-   !! tree_memory_bytes: 156 B per node, 0.16 nodes per particle at N = 1e5 with leaves of
-   !! 12 particles: 26 B) and the largest transient, hydro's four factors per particle in
+   !! tree_memory_bytes: 132 B per node, 0.16 nodes per particle at N = 1e5 with leaves of
+   !! 12 particles: 21 B) and the largest transient, hydro's four factors per particle in
    !! single precision (hydro.f90 hydro_forces, 16 B), which is live with every stored
    !! field at once. benchmarks/engine_memory.py measures the sum (docs/results/memory.md).
-   integer, parameter :: tree_bytes_per_particle = 26
+   integer, parameter :: tree_bytes_per_particle = 21
    integer, parameter :: scratch_bytes_per_particle = 16
 
    !> blocks of at least this many bytes are mapped and unmapped one by one (glibc's

@@ -38,7 +38,7 @@
 !! walks; Gafton & Rosswog (2011, MNRAS 418, 770) and Price et al. (2018, PASA 35, e031)
 !! for the use of such trees in SPH.
 module tree
-   use kinds, only: dp
+   use kinds, only: dp, sp
    use kernel, only: kernel_radius
    use sorting, only: permute
    implicit none
@@ -61,7 +61,9 @@ module tree
       real(dp), allocatable :: lo(:, :), hi(:, :)   !< (3,nnode) tight bounding box
       real(dp), allocatable :: com(:, :)     !< (3,nnode) centre of mass
       real(dp), allocatable :: mass(:)       !< (nnode) mass
-      real(dp), allocatable :: quad(:, :)    !< (6,nnode) traceless quadrupole about com
+      !> (6,nnode) traceless quadrupole about com, formed in double precision and held in
+      !! single (kinds.f90 sp): it enters only the far field's quadrupole term
+      real(sp), allocatable :: quad(:, :)
       real(dp), allocatable :: rmax(:)       !< (nnode) bound on |x - com| over the node
       real(dp), allocatable :: hmax(:)       !< (nnode) largest h in the node
    end type tree_t
@@ -355,7 +357,7 @@ contains
       end do
       t%mass(i) = mtot
       t%com(:, i) = c
-      t%quad(:, i) = q
+      t%quad(:, i) = real(q, sp)
       t%rmax(i) = sqrt(r2max)
       t%lo(:, i) = bl
       t%hi(:, i) = bh
@@ -398,7 +400,7 @@ contains
       t%rmax(i) = min(r, sqrt(corner(1)**2 + corner(2)**2 + corner(3)**2))
       t%mass(i) = mtot
       t%com(:, i) = com
-      t%quad(:, i) = q
+      t%quad(:, i) = real(q, sp)
       t%hmax(i) = max(t%hmax(ch(1)), t%hmax(ch(2)))
    end subroutine combine_children
 
@@ -619,12 +621,13 @@ contains
       if (nfound > nmax) ierr = 1
    end subroutine tree_neighbours
 
-   !> bytes held by the tree: per node first, last, next and 18 reals (lo, hi, com, mass,
-   !! quad, rmax, hmax), per leaf its index, and order while the tree holds it
+   !> bytes held by the tree: per node first, last, next, 12 double reals (lo, hi, com,
+   !! mass, rmax, hmax) and 6 single (quad), per leaf its index, and order while the tree
+   !! holds it
    pure function tree_memory_bytes(t) result(b)
       type(tree_t), intent(in) :: t
       integer(8) :: b
-      b = int(t%nnode, 8)*(3*4 + 18*8) + int(t%nleaf, 8)*4
+      b = int(t%nnode, 8)*(3*4 + 12*8 + 6*4) + int(t%nleaf, 8)*4
       if (allocated(t%order)) b = b + int(size(t%order), 8)*4
    end function tree_memory_bytes
 

@@ -143,6 +143,48 @@ def test_tde_restart_reproduces_uninterrupted_run(relaxed_star, tmp_path):
         assert np.array_equal(a[key], b[key]), key
 
 
+def test_a_checkpoint_of_the_two_part_layout_restarts_a_newtonian_run_bit_for_bit(relaxed_star, tmp_path):
+    """Before 0.6.5 every SPH checkpoint held the SPH and self-gravity accelerations apart
+    (SPH_AccSPH, SPH_AccGrav), the auxiliaries in double precision, and SPH_Balsara. A
+    scene that is not relativistic now stores one sum (SPH_AccForce, particle_fields.f90
+    need_newtonian). It still accepts an older checkpoint, whose two parts it reads as
+    their sum; the restart's first force evaluation then recomputes every particle's
+    forces. The checkpoint of a Newtonian-hole run, rewritten in the old layout (the
+    single-precision datasets widened to double, which reads back exactly), restarts to
+    the uninterrupted run's state bit for bit."""
+    full, part = tmp_path / "full", tmp_path / "part"
+    full.mkdir(), part.mkdir()
+    out_full = run_tde(full, relaxed_star, "newtonian", 0.0, 1.0, 1.5, -0.2, 0.1)
+    out_part = run_tde(part, relaxed_star, "newtonian", 0.0, 1.0, 1.5, -0.4, 0.1)
+    latest = out_part / (out_part / "checkpoint_latest").read_text().strip()
+    with h5py.File(latest, "r+") as f:
+        group = f["Checkpoint"]
+        assert "SPH_AccSPH" not in group and "SPH_AccGrav" not in group and "SPH_Balsara" not in group
+        total = group["SPH_AccForce"][()]
+        for name, values in (("SPH_AccSPH", total), ("SPH_AccGrav", np.zeros_like(total))):
+            group.create_dataset(name, data=values)
+        del group["SPH_AccForce"]
+        widened = [k for k, ds in group.items() if ds.dtype == np.float32]
+        assert "SPH_Omega" in widened and "SPH_Alpha" in widened
+        for name in widened:
+            values = group[name][()].astype(np.float64)
+            del group[name]
+            group.create_dataset(name, data=values)
+        group.create_dataset("SPH_Balsara", data=np.ones(len(total)))
+    groups = {"run": {"scene": "tde", "output_dir": str(out_part), "t_end": -0.2, "t_unit": "hr",
+                      "dt_output": 0.1, "dt_checkpoint": 100.0, "restart": True},
+              "blackhole": {"mass_msun": 1e6, "spin": 0.0, "coords": "newtonian"},
+              "star": {"ic_file": str(relaxed_star), "n_particles": N_STAR},
+              "orbit": {"beta": 1.0, "r0_rt": 1.5}}
+    result = run_engine_nml(part, namelist(**groups), name="restart.nml")
+    assert result.returncode == 0, result.stderr
+    assert "trying the older checkpoints" not in result.stdout
+    a = snapshot.read_snapshot(sorted(out_full.glob("snap_[0-9]*.h5"))[-1])[1]
+    b = snapshot.read_snapshot(sorted(out_part.glob("snap_[0-9]*.h5"))[-1])[1]
+    for key in ("Coordinates", "Velocities", "InternalEnergy", "Density", "Potential"):
+        assert np.array_equal(a[key], b[key]), key
+
+
 def test_relaxed_star_takes_the_mass_and_radius_of_star_group(relaxed_star, tmp_path):
     """A relaxed star (Scene 'relax', written in its own units) given to a white-dwarf run is
     scaled homologously to &star mass_msun, radius_rsun, not left at the M* and R* it was

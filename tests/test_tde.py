@@ -43,6 +43,16 @@ def run_tde(tmp_path, star_file, coords, spin, beta, r0_rt, t_end_hr, dt_hr, **e
     return tmp_path / f"out_{coords}"
 
 
+def restart_tde(tmp_path, out, star_file, coords, spin, t_end_hr):
+    """run_tde's run in out (beta = 1 from 1.5 r_t, outputs every 0.1 hr) restarted to t_end_hr"""
+    groups = {"run": {"scene": "tde", "output_dir": str(out), "t_end": t_end_hr, "t_unit": "hr",
+                      "dt_output": 0.1, "dt_checkpoint": 100.0, "restart": True},
+              "blackhole": {"mass_msun": 1e6, "spin": spin, "coords": coords},
+              "star": {"ic_file": str(star_file), "n_particles": N_STAR},
+              "orbit": {"beta": 1.0, "r0_rt": 1.5}}
+    return run_engine_nml(tmp_path, namelist(**groups), name="restart.nml")
+
+
 def cm_track(out):
     e = np.genfromtxt(Path(out) / "evolution.csv", delimiter=",", names=True)
     with h5py.File(Path(out) / "snap_0000.h5") as f:
@@ -130,12 +140,7 @@ def test_tde_restart_reproduces_uninterrupted_run(relaxed_star, tmp_path):
     full.mkdir(), part.mkdir()
     out_full = run_tde(full, relaxed_star, "BL", 0.5, 1.0, 1.5, -0.2, 0.1)
     out_part = run_tde(part, relaxed_star, "BL", 0.5, 1.0, 1.5, -0.4, 0.1)
-    groups = {"run": {"scene": "tde", "output_dir": str(out_part), "t_end": -0.2, "t_unit": "hr",
-                      "dt_output": 0.1, "dt_checkpoint": 100.0, "restart": True},
-              "blackhole": {"mass_msun": 1e6, "spin": 0.5, "coords": "BL"},
-              "star": {"ic_file": str(relaxed_star), "n_particles": N_STAR},
-              "orbit": {"beta": 1.0, "r0_rt": 1.5}}
-    result = run_engine_nml(part, namelist(**groups), name="restart.nml")
+    result = restart_tde(part, out_part, relaxed_star, "BL", 0.5, -0.2)
     assert result.returncode == 0, result.stderr
     a = snapshot.read_snapshot(sorted(out_full.glob("snap_[0-9]*.h5"))[-1])[1]
     b = snapshot.read_snapshot(sorted(out_part.glob("snap_[0-9]*.h5"))[-1])[1]
@@ -171,12 +176,7 @@ def test_a_checkpoint_of_the_two_part_layout_restarts_a_newtonian_run_bit_for_bi
             del group[name]
             group.create_dataset(name, data=values)
         group.create_dataset("SPH_Balsara", data=np.ones(len(total)))
-    groups = {"run": {"scene": "tde", "output_dir": str(out_part), "t_end": -0.2, "t_unit": "hr",
-                      "dt_output": 0.1, "dt_checkpoint": 100.0, "restart": True},
-              "blackhole": {"mass_msun": 1e6, "spin": 0.0, "coords": "newtonian"},
-              "star": {"ic_file": str(relaxed_star), "n_particles": N_STAR},
-              "orbit": {"beta": 1.0, "r0_rt": 1.5}}
-    result = run_engine_nml(part, namelist(**groups), name="restart.nml")
+    result = restart_tde(part, out_part, relaxed_star, "newtonian", 0.0, -0.2)
     assert result.returncode == 0, result.stderr
     assert "trying the older checkpoints" not in result.stdout
     a = snapshot.read_snapshot(sorted(out_full.glob("snap_[0-9]*.h5"))[-1])[1]
